@@ -1,0 +1,106 @@
+"""Benchmark: ``Path.evaluate`` on a long corpus program, as the interpolator and the planner call it.
+
+    python -m tests.benchmarks.bench_path_eval [--points 6000000] [--save F.npz | --check F.npz] [program]
+
+Builds the path of ``program`` (default ``linuxcnc/stellabee1.ngc``, kx10 settings), then times
+
+* order 0 on ``--points`` non-decreasing s (variable steps, some standstills, every
+  element start hit exactly a few times), in chunks of 65,536 like the interpolator, with the
+  default lookup and (when ``Path.evaluate`` has it) ``sorted_input=True``;
+* order 3 on a 0.25 mm grid (the planner's samples), one call.
+
+``--save`` writes the positions and derivatives to an ``.npz``; ``--check`` compares this run with
+such a file (e.g. one written by the code before a change) and prints the largest differences.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import time
+
+import numpy as np
+
+from controller.nc import read_program
+from controller.path import PathSettings, build_path
+from machine_models import load_machine
+from tests.benchmarks.common import machine
+from tests.conftest import CORPUS
+
+CHUNK = 1 << 16  # points per call, like the interpolator's chunks
+
+
+def sorted_s(length_mm: float, starts_mm: np.ndarray, n: int, seed: int = 1) -> np.ndarray:
+    """n non-decreasing s in [0, L]: variable steps, ~2 % standstill, some exact element starts."""
+    rng = np.random.default_rng(seed)
+    steps = rng.gamma(2.0, 1.0, n - 1) * (rng.random(n - 1) > 0.02)
+    s = np.concatenate([[0.0], np.cumsum(steps)])
+    s *= length_mm / s[-1]
+    hit = rng.choice(len(starts_mm), size=min(len(starts_mm), n // 100), replace=False)
+    s = np.sort(np.concatenate([s[: n - len(hit)], starts_mm[hit]]))
+    s[-1] = length_mm
+    return s
+
+
+def timed(fn):
+    c0, w0 = time.process_time(), time.perf_counter()
+    result = fn()
+    return time.process_time() - c0, time.perf_counter() - w0, result
+
+
+def order0_chunked(path, s: np.ndarray, **kw) -> np.ndarray:
+    pos = np.empty((len(s), 3))
+    for lo in range(0, len(s), CHUNK):
+        pos[lo : lo + CHUNK] = path.evaluate(s[lo : lo + CHUNK], 0, **kw)[0]
+    return pos
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("program", nargs="?", default="linuxcnc/stellabee1.ngc")
+    ap.add_argument("--points", type=int, default=6_000_000)
+    ap.add_argument("--grid-mm", type=float, default=0.25)
+    ap.add_argument("--save")
+    ap.add_argument("--check")
+    args = ap.parse_args()
+
+    blocks = read_program(CORPUS / args.program).blocks
+    path = build_path(blocks, PathSettings.from_machine(load_machine("kx10")))
+    geo = path.geometry
+    n_arcs = len(geo.arcs.length_mm)
+    print(f"{args.program}: {len(blocks)} blocks, {geo.n_elements} elements "
+          f"({n_arcs} arcs, {int(np.sum(geo.arcs.spiral))} spirals), {path.length_mm:.0f} mm; {machine()}")
+
+    s0 = sorted_s(path.length_mm, geo.s_start_mm, args.points)
+    grid = np.linspace(0.0, path.length_mm, int(np.ceil(path.length_mm / args.grid_mm)) + 1)
+    has_kw = "sorted_input" in inspect.signature(path.evaluate).parameters
+
+    order0_chunked(path, s0[: 4 * CHUNK])  # warm-up (caches, first-call allocations)
+    cpu, wall, pos0 = timed(lambda: order0_chunked(path, s0))
+    print(f"| order 0, {len(s0):,} sorted s in chunks of {CHUNK:,}, default lookup | "
+          f"{cpu:.2f} s CPU | {wall:.2f} s wall |")
+    if has_kw:
+        cpu, wall, pos0s = timed(lambda: order0_chunked(path, s0, sorted_input=True))
+        print(f"| same, `sorted_input=True` | {cpu:.2f} s CPU | {wall:.2f} s wall |")
+        print(f"  sorted_input vs default: max |Δpos| = {np.max(np.abs(pos0s - pos0)):.3g} mm")
+    cpu, wall, d3 = timed(lambda: path.evaluate(grid, 3))
+    print(f"| order 3, {len(grid):,} s on a {args.grid_mm} mm grid, one call | "
+          f"{cpu:.2f} s CPU | {wall:.2f} s wall |")
+
+    if args.save:
+        np.savez(args.save, s0=s0, pos0=pos0, grid=grid, pos3=d3[0], t3=d3[1], k3=d3[2], q3=d3[3])
+        print(f"saved to {args.save}")
+    if args.check:
+        ref = np.load(args.check)
+        assert np.array_equal(ref["s0"], s0) and np.array_equal(ref["grid"], grid), "different inputs"
+        dpos = max(np.max(np.abs(ref["pos0"] - pos0)), np.max(np.abs(ref["pos3"] - d3[0])))
+        print(f"  vs {args.check}: max |Δpos| = {dpos:.3g} mm, max |ΔT| = "
+              f"{np.max(np.abs(ref['t3'] - d3[1])):.3g}, max |ΔK|/(1+|K|) = "
+              f"{np.max(np.abs(ref['k3'] - d3[2]) / (1 + np.abs(ref['k3']))):.3g} 1/mm, "
+              f"max |ΔQ|/(1+|Q|) = {np.max(np.abs(ref['q3'] - d3[3]) / (1 + np.abs(ref['q3']))):.3g}")
+        if not dpos <= 1e-9:
+            raise SystemExit(f"positions differ by {dpos:.3g} mm > 1e-9 mm")
+
+
+if __name__ == "__main__":
+    main()
