@@ -21,8 +21,9 @@ Motion along the normal axis is linear in the angle (helix).
 
 Arcs are evaluated in closed form on u ∈ [0, 1] (the fraction of the sweep):
 ρ(u) = r0 + Δr·u, θ(u) = θ0 + φ·u, n(u) = n0 + Δn·u.  For Δr = 0 the speed is
-constant and s = L·u exactly; a spiral solves s(u) by Newton's method with
-Gauss–Legendre quadrature of its (smooth, nearly constant) speed.
+constant and s = L·u exactly; a spiral has s(u) in closed form (``spiral_s_of_u``,
+rewritten so it does not cancel as Δr → 0) and solves u(s) by Newton's method from a
+quadratic start.
 """
 
 from __future__ import annotations
@@ -140,8 +141,53 @@ def resolve_arc(block: Block, tol_mm: float) -> ArcGeometry:
 def _arc_length(g: ArcGeometry) -> float:
     if g.dr_mm == 0.0:
         return math.hypot(g.r0_mm * g.sweep_rad, g.dn_mm)
-    fam = ArcFamily([g])
-    return float(fam.s_of_u(np.zeros(1, int), np.ones(1))[0])
+    c = g.dr_mm * g.dr_mm + g.dn_mm * g.dn_mm
+    x0, x1 = g.sweep_rad * g.r0_mm, g.sweep_rad * (g.r0_mm + g.dr_mm)
+    s0, s1 = math.sqrt(c + x0 * x0), math.sqrt(c + x1 * x1)
+    xs, den = x0 + x1, x1 * s0 + x0 * s1
+    ratio = xs / den if den != 0.0 else 1.0 / math.sqrt(c)
+    z = g.sweep_rad * g.dr_mm * ratio
+    asinh_z_over_z = math.asinh(z) / z if z != 0.0 else 1.0
+    return 0.5 * (0.5 * (s0 + s1) + 0.5 * xs * xs / (s0 + s1) + c * ratio * asinh_z_over_z)
+
+
+def spiral_s_of_u(u, x0, s0, phi, dr, r0, c):
+    """Arc length ∫_0^u σ of the spiral ρ = r0 + dr·u, θ = φ·u (+ helix), and σ(u).
+
+    The speed is σ = sqrt(c + x²) with x = φ·ρ(u) and c = dr² + dn² > 0, so
+    s(u) = (F(x(u)) − F(x0)) / (φ·dr) with F(x) = (x·sqrt(c + x²) + c·asinh(x/√c)) / 2.
+    That difference cancels catastrophically as dr → 0; it is evaluated here in the
+    rewritten form (x, x0 of one sign, since ρ ≥ 0 on the arc, so every term is ≥ 0)
+
+        x·S − x0·S0 = Δx·((S + S0)/2 + (x + x0)² / (2(S + S0))),
+        asinh(x/√c) − asinh(x0/√c) = asinh(z),   z = Δx·(x + x0) / (x·S0 + x0·S),
+
+    with Δx = φ·dr·u, S = σ(u), S0 = σ(0), and asinh(z)/z → 1 for z → 0: a few ulps of
+    relative error for any dr (no subtraction of nearly equal numbers anywhere).
+
+    Parameters
+    ----------
+    u : array
+        Sweep fractions.
+    x0, s0, phi, dr, r0, c : arrays or floats
+        φ·r0, σ(0), φ, dr, r0 and dr² + dn² of each point's arc (broadcast with u).
+
+    Returns
+    -------
+    (s, sigma) : arrays
+        Arc length from the start (mm) and the speed ds/du (mm) at u.
+    """
+    x = phi * (r0 + dr * u)
+    sigma = np.sqrt(c + x * x)
+    xs = x + x0
+    ss = sigma + s0
+    den = x * s0 + x0 * sigma
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(den != 0.0, xs / den, 1.0 / np.sqrt(c))  # den = 0 only for a radial move
+        z = (phi * dr * u) * ratio
+        g = np.where(z != 0.0, np.arcsinh(z) / z, 1.0)
+    s = (0.5 * u) * (0.5 * ss + 0.5 * (xs * xs) / ss + c * ratio * g)
+    return s, sigma
 
 
 class LineFamily:
@@ -183,32 +229,61 @@ class ArcFamily:
         self.n0, self.dn = col("n0_mm"), col("dn_mm")
         self.length_mm = col("length_mm")
         self.spiral = self.dr != 0.0
+        # spiral arc length (spiral_s_of_u): c = dr² + dn², x0 = φ·r0, σ(0) and σ(1)
+        self._c = self.dr**2 + self.dn**2
+        self._x0 = self.sweep * self.r0
+        self._sigma0 = np.sqrt(self._c + self._x0**2)
+        self._sigma1 = np.sqrt(self._c + (self.sweep * (self.r0 + self.dr)) ** 2)
         freeze(self.axes, self.ca, self.cb, self.theta0, self.sweep, self.r0, self.dr, self.n0,
-               self.dn, self.length_mm, self.spiral)
+               self.dn, self.length_mm, self.spiral, self._c, self._x0, self._sigma0, self._sigma1)
 
     def _speed(self, idx: np.ndarray, u: np.ndarray) -> np.ndarray:
         rho = self.r0[idx] + self.dr[idx] * u
         return np.sqrt(self.dr[idx] ** 2 + (rho * self.sweep[idx]) ** 2 + self.dn[idx] ** 2)
 
+    def _spiral_columns(self, idx: np.ndarray):
+        return (self._x0[idx], self._sigma0[idx], self.sweep[idx], self.dr[idx], self.r0[idx],
+                self._c[idx])
+
     def s_of_u(self, idx: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Arc length from the start of arcs ``idx`` to sweep fraction ``u``, mm."""
-        rep = np.repeat(idx, 8)  # integrate_speed evaluates 8 nodes per point, row-major
-        return integrate_speed(lambda uu: self._speed(rep, uu), np.zeros(len(u)), u, 8)
+        """Arc length from the start of arcs ``idx`` to sweep fraction ``u``, mm (closed form)."""
+        u = np.asarray(u, dtype=float)
+        s = self.length_mm[idx] * u
+        sp = np.flatnonzero(self.spiral[idx])
+        if sp.size:
+            s[sp] = spiral_s_of_u(u[sp], *self._spiral_columns(idx[sp]))[0]
+        return s
+
+    def s_of_u_quadrature(self, idx: np.ndarray, u: np.ndarray, n_nodes: int = 8) -> np.ndarray:
+        """``s_of_u`` by Gauss–Legendre quadrature of the speed (the reference for tests)."""
+        rep = np.repeat(idx, n_nodes)  # integrate_speed evaluates n_nodes per point, row-major
+        return integrate_speed(lambda uu: self._speed(rep, uu), np.zeros(len(u)), u, n_nodes)
 
     def u_of_s(self, idx: np.ndarray, s_mm: np.ndarray) -> np.ndarray:
-        """Sweep fraction at local arc length ``s_mm`` (exact for circles, Newton for spirals)."""
+        """Sweep fraction at local arc length ``s_mm`` (exact for circles, Newton for spirals).
+
+        Spirals start from the inverse of s ≈ σ0·u + (σ1 − σ0)·u²/2 (the speed is nearly
+        linear in u: the error is O((dr/r)²)) and take Newton steps on the closed-form s(u)
+        until |s(u) − s| ≤ 1e-13·L + 1e-12 mm, and one more (usually two in all).
+        """
         length = self.length_mm[idx]
         u = np.clip(s_mm / length, 0.0, 1.0)
         sp = np.flatnonzero(self.spiral[idx])
         if sp.size:
-            ii, target, uu = idx[sp], s_mm[sp], u[sp]
+            ii, target = idx[sp], s_mm[sp]
+            cols = self._spiral_columns(ii)
+            sig0, sig1 = cols[1], self._sigma1[ii]
+            disc = np.maximum(sig0 * sig0 + 2.0 * (sig1 - sig0) * target, 0.0)
+            uu = np.clip(2.0 * target / (sig0 + np.sqrt(disc)), 0.0, 1.0)
             tol = 1e-13 * length[sp] + 1e-12
             for _ in range(20):
-                f = self.s_of_u(ii, uu) - target
-                if np.all(np.abs(f) <= tol):
+                s, sigma = spiral_s_of_u(uu, *cols)
+                f = s - target
+                done = np.all(np.abs(f) <= tol)
+                uu = np.clip(uu - f / sigma, 0.0, 1.0)  # the last step too: u to rounding
+                if done:
                     break
-                uu = np.clip(uu - f / self._speed(ii, uu), 0.0, 1.0)
-            u[sp] = uu
+            u[sp] = np.where(target >= length[sp], 1.0, uu)  # the end point exactly
         return u
 
     def derivatives(self, idx: np.ndarray, u: np.ndarray, order: int) -> list[np.ndarray]:

@@ -159,3 +159,74 @@ def test_bounding_box_of_arcs_is_exact():
     lo, hi = build_path(m.blocks).bounding_box()
     np.testing.assert_allclose(lo, (-10, 0, 0), atol=TOL)
     np.testing.assert_allclose(hi, (10, 10, 0), atol=TOL)
+
+
+def _random_spirals(seed: int, n: int):
+    """n chained G2/G3 whose end radius differs from the start radius: dr/r0 from 1e-13 (dr → 0)
+    over the realistic 1e-6..1e-3 to large (-0.9..3), half of them helical (dn ≠ 0)."""
+    rng = np.random.default_rng(seed)
+    m, pos = BlockMaker(), np.zeros(3)
+    for i in range(n):
+        r0 = 10 ** rng.uniform(-1.5, 2.5)
+        rel = [10 ** rng.uniform(-13, -9), 10 ** rng.uniform(-6, -3), rng.uniform(-0.9, 3.0)][i % 3]
+        r1 = r0 * (1.0 + rel * (1 if i % 3 == 2 else rng.choice([-1, 1])))
+        th0, th1 = rng.uniform(-math.pi, math.pi, 2)
+        centre = pos[:2] - r0 * np.array([math.cos(th0), math.sin(th0)])
+        dn = 0.0 if i % 2 else rng.uniform(-30, 30)
+        end = np.r_[centre + r1 * np.array([math.cos(th1), math.sin(th1)]), pos[2] + dn]
+        m.arc(tuple(end), cw=bool(rng.integers(2)), center_mm=(*centre, pos[2]), turns=int(rng.integers(2)))
+        pos = end
+    return build_path(m.blocks, PathSettings(arc_radius_tolerance_mm=1e4))
+
+
+def _quad_s(arcs, i, u):
+    from scipy.integrate import quad
+
+    speed = lambda v: math.sqrt(arcs.dr[i] ** 2 + (arcs.sweep[i] * (arcs.r0[i] + arcs.dr[i] * v)) ** 2
+                                + arcs.dn[i] ** 2)
+    return quad(speed, 0.0, u, epsabs=0.0, epsrel=1e-13, limit=200)[0]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_spiral_arc_length_closed_form_matches_adaptive_quadrature(seed):
+    path = _random_spirals(seed, 30)
+    arcs = path.geometry.arcs
+    assert arcs.spiral.sum() >= 27 and np.abs(arcs.dn).max() > 1 and np.abs(arcs.dr / arcs.r0).min() < 1e-9
+    rng = np.random.default_rng(seed + 10)
+    for i in np.flatnonzero(arcs.spiral):
+        u = np.r_[rng.random(4), 1e-9, 0.5, 1.0]
+        idx = np.full(len(u), i)
+        ref = np.array([_quad_s(arcs, i, x) for x in u])
+        np.testing.assert_allclose(arcs.s_of_u(idx, u), ref, rtol=1e-12, atol=0)
+        assert arcs.length_mm[i] == pytest.approx(ref[-1], rel=1e-12)
+        # u(s) inverts s(u) to 1e-12 mm (position accuracy along the curve)
+        s = np.r_[0.0, rng.random(20) * arcs.length_mm[i], arcs.length_mm[i]]
+        uu = arcs.u_of_s(np.full(len(s), i), s)
+        assert uu[0] == 0.0 and uu[-1] == pytest.approx(1.0, abs=1e-14)
+        np.testing.assert_allclose(arcs.s_of_u(np.full(len(s), i), uu), s, rtol=0, atol=1e-12 + 1e-13 * s[-1])
+        assert abs(_quad_s(arcs, i, uu[7]) - s[7]) <= 1e-12 + 1e-12 * s[-1]
+
+
+def test_spiral_arc_length_has_no_cancellation_as_dr_goes_to_zero():
+    # the same arc with the end radius ever closer to the start radius: s(u) tends to the circle's
+    # L·u smoothly (the naive antiderivative difference divided by φ·dr would lose ~r/dr ulps)
+    r0, phi = 50.0, 2.0
+    for rel in (1e-3, 1e-6, 1e-9, 1e-12, 1e-15):
+        m = BlockMaker(start_mm=(r0, 0, 0))
+        r1 = r0 * (1 + rel)
+        m.arc((r1 * math.cos(phi), r1 * math.sin(phi), 0.0), cw=False, center_mm=(0, 0, 0))
+        arcs = build_path(m.blocks, PathSettings(arc_radius_tolerance_mm=1.0)).geometry.arcs
+        u = np.linspace(0, 1, 11)
+        exact = phi * (arcs.r0[0] * u + 0.5 * arcs.dr[0] * u * u)  # planar: ≈ ∫ φρ du, + O(dr²/ρ)
+        np.testing.assert_allclose(arcs.s_of_u(np.zeros(11, np.intp), u), exact, rtol=2e-15 + rel * rel)
+
+
+def test_spiral_evaluate_agrees_with_the_gauss_legendre_reference():
+    path = _random_spirals(3, 12)
+    arcs = path.geometry.arcs
+    idx = np.repeat(np.arange(len(arcs.length_mm)), 50)
+    u = np.tile(np.linspace(0, 1, 50), len(arcs.length_mm))
+    small = np.abs(arcs.dr[idx] / arcs.r0[idx]) < 1e-2  # 8 nodes are exact to rounding only there
+    np.testing.assert_allclose(arcs.s_of_u(idx, u)[small], arcs.s_of_u_quadrature(idx, u)[small],
+                               rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(arcs.s_of_u(idx, u), arcs.s_of_u_quadrature(idx, u, 24), rtol=1e-6)
