@@ -49,17 +49,33 @@ def simulate_command(
     from controller.cli import EXIT_VIOLATIONS, OutputError, err_console, out_console
     from controller.simulate import simulate
 
+    from controller.io import atomic_write
+
     if (trace or plot) and out is None:
         out = Path("vcnc-out")
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
                   console=err_console, transient=True) as bar:
         task = bar.add_task("starting", total=None)
-        result = simulate(program, machine, overrides=set_ or (), dialect=dialect, start_mm=parse_start(start),
-                          reference=reference, progress=lambda stage: bar.update(task, description=stage))
+
+        def run(on_chunk=None):
+            return simulate(program, machine, overrides=set_ or (), dialect=dialect, start_mm=parse_start(start),
+                            reference=reference, progress=lambda stage: bar.update(task, description=stage),
+                            on_chunk=on_chunk)
+
+        if trace:  # every IPO cycle is written while it is simulated (the run keeps only a decimated copy)
+            done = []
+            try:
+                out.mkdir(parents=True, exist_ok=True)
+                atomic_write(out / "trace.csv", lambda f: done.append(run(TraceWriter(f))))
+            except OSError as exc:
+                raise OutputError(f"{out}: cannot write the results ({exc.strerror or exc})") from None
+            result = done[0]
+        else:
+            result = run()
     print_summary(result, out_console)
     if out is not None:
         try:
-            write_outputs(result, out, trace=trace, plot=plot)
+            write_outputs(result, out, plot=plot)
         except OSError as exc:
             raise OutputError(f"{out}: cannot write the results ({exc.strerror or exc})") from None
         out_console.print(f"results written to {out}/", markup=False)
@@ -104,14 +120,12 @@ def print_summary(result, console) -> None:
         console.print(z)
 
 
-def write_outputs(result, out: Path, trace: bool, plot: bool) -> None:
-    """metrics.json (+ trace.csv, figures), each written atomically."""
+def write_outputs(result, out: Path, plot: bool) -> None:
+    """metrics.json (+ figures), each written atomically (the trace is written during the run)."""
     from controller.io import atomic_write
 
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(out / "metrics.json", lambda f: f.write(json.dumps(result.to_dict(), indent=1) + "\n"))
-    if trace:
-        atomic_write(out / "trace.csv", lambda f: write_trace(result, f))
     if plot:
         for kind in ("feed", "contour"):
             fig = result.plot(kind)
@@ -119,16 +133,19 @@ def write_outputs(result, out: Path, trace: bool, plot: bool) -> None:
 
 
 TRACE_HEADER = "t_s,x_mm,y_mm,z_mm,feed_mm_s,line,x_act_mm,y_act_mm,z_act_mm"
+TRACE_FORMAT = ["%.6f", "%.6f", "%.6f", "%.6f", "%.4f", "%d", "%.6f", "%.6f", "%.6f"]
 
 
-def write_trace(result, f, chunk: int = 200_000) -> None:
-    """One row per IPO cycle: commanded and actual positions (µm resolution is kept: 1e-6 mm)."""
-    import numpy as np
+class TraceWriter:
+    """``on_chunk`` hook of :func:`controller.simulate.simulate`: one CSV row per IPO cycle,
+    commanded and actual positions (µm resolution is kept: 1e-6 mm)."""
 
-    traj, act = result.trajectory, result.response.actual_mm
-    f.write(TRACE_HEADER + "\n")
-    for i in range(0, traj.t_s.size, chunk):
-        sl = slice(i, i + chunk)
-        block = np.column_stack([traj.t_s[sl], traj.pos_mm[sl], traj.feed_mm_s[sl], traj.line[sl], act[sl]])
-        np.savetxt(f, block, fmt=["%.6f", "%.6f", "%.6f", "%.6f", "%.4f", "%d", "%.6f", "%.6f", "%.6f"],
-                   delimiter=",")
+    def __init__(self, f) -> None:
+        self.f = f
+        f.write(TRACE_HEADER + "\n")
+
+    def __call__(self, rows, actual_mm) -> None:
+        import numpy as np
+
+        block = np.column_stack([rows.t_s, rows.pos_mm, rows.feed_mm_s, rows.line, actual_mm])
+        np.savetxt(self.f, block, fmt=TRACE_FORMAT, delimiter=",")

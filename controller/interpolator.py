@@ -67,6 +67,16 @@ class Trajectory:
         d = np.diff(x, n=order, axis=0) / self.cycle_s**order
         return d[-(stop - start):] if stop > start else d[:0]
 
+    def chunks(self, size: int):
+        """The rows as consecutive :class:`SetpointChunk` of ``size`` rows (views, no copies)."""
+        names = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
+        before = np.repeat(self.pos_mm[:1], 3, axis=0)
+        for lo in range(0, self.t_s.size, size):
+            hi = min(lo + size, self.t_s.size)
+            rows = Trajectory(self.cycle_s, *(getattr(self, n)[lo:hi] for n in names))
+            yield SetpointChunk(lo, rows, before, float(self.s_mm[hi]) if hi < self.t_s.size else float("nan"))
+            before = np.concatenate([before, self.pos_mm[max(hi - 3, 0):hi]])[-3:]
+
     @property
     def vel_mm_s(self) -> np.ndarray:
         return self.derivative(1)
@@ -123,9 +133,158 @@ def hermite_position(samples: PathSamples) -> PositionFunction:
     return position_at
 
 
+@dataclass(frozen=True, slots=True)
+class Dwell:
+    """A hold of the set-point: at arc length ``s_mm`` for ``cycles`` IPO cycles (G4)."""
+
+    s_mm: float
+    cycles: int
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SetpointChunk:
+    """Rows ``start … start + n − 1`` of the set-point stream, with what finite differences
+    across the chunk's first rows need.
+
+    Attributes
+    ----------
+    start : int
+        Index of the chunk's first row in the whole stream.
+    rows : Trajectory
+        The chunk's set-points (``t_s`` absolute).
+    before_mm : ndarray, shape (3, 3)
+        The three set-points before ``start`` (oldest first); before t = 0 the machine rests
+        at the first set-point.
+    next_s_mm : float
+        s of the row after the chunk (NaN for the last chunk): a check whose window opens
+        one cycle before an event must know that the next row reaches it.
+    """
+
+    start: int
+    rows: Trajectory
+    before_mm: np.ndarray
+    next_s_mm: float = float("nan")
+
+    def derivative(self, order: int) -> np.ndarray:
+        """Backward difference of ``order`` (1..3) of the chunk's set-points, (n, 3) mm/s^order."""
+        x = np.concatenate([self.before_mm[3 - order:], self.rows.pos_mm])
+        return np.diff(x, n=order, axis=0) / self.rows.cycle_s**order
+
+
+class SetpointStream:
+    """The plan sampled every IPO cycle, chunk by chunk (bounded memory for any run length).
+
+    Parameters
+    ----------
+    plan : FeedPlan
+    position : callable or PathSamples
+        ``position_at(s_mm: (C,) sorted) -> (C, 3)``, or PathSamples (quintic Hermite).
+    ipo_cycle_s : float
+        Interpolation cycle T, s.
+    dwells : sequence of Dwell
+        Holds at points where the plan comes to rest; each repeats the last set-point at
+        or before its s, then stands at the exact dwell point.
+    chunk : int
+        Rows per chunk.
+
+    The stream has ``n_rows`` = ceil(duration / T) + 1 + the dwell cycles rows, from t = 0
+    to the first cycle at or after the end of the plan (at rest at s = L).
+    """
+
+    def __init__(self, plan: FeedPlan, position: Union[PositionFunction, PathSamples], ipo_cycle_s: float,
+                 dwells=(), chunk: int = POSITION_CHUNK) -> None:
+        if not ipo_cycle_s > 0.0:
+            raise ValueError(f"interpolate: ipo_cycle_s must be > 0, got {ipo_cycle_s}")
+        self.plan, self.cycle_s, self.chunk = plan, float(ipo_cycle_s), int(chunk)
+        self.position_at = hermite_position(position) if isinstance(position, PathSamples) else position
+        self.n_plan = int(np.ceil(plan.duration_s / ipo_cycle_s - 1e-9)) + 1
+        # the plan row each dwell repeats (the last at or before its s), merged per row
+        held: dict[int, tuple[float, int]] = {}
+        for d in dwells:
+            if d.cycles > 0:
+                k = self._last_row_at_or_before(d.s_mm + 1e-9)
+                held[k] = (d.s_mm, held.get(k, (0.0, 0))[1] + int(d.cycles))
+        rows = sorted(held)
+        self.dwell_row = np.array(rows, dtype=np.int64)
+        self.dwell_s_mm = np.array([held[k][0] for k in rows], dtype=float)
+        self.dwell_cycles = np.array([held[k][1] for k in rows], dtype=np.int64)
+        before = np.concatenate([[0], np.cumsum(self.dwell_cycles)[:-1]]).astype(np.int64)
+        self.held_first = self.dwell_row + 1 + before  # output row of each dwell's first held row
+        self.held_before = before  # held rows before each dwell
+        self.n_rows = self.n_plan + int(self.dwell_cycles.sum())
+        self.dwell_total_s = float(self.dwell_cycles.sum()) * self.cycle_s
+
+    def _last_row_at_or_before(self, s_mm: float) -> int:
+        """The last plan row k with s(k·T) ≤ s_mm (s(t) never decreases: bisection)."""
+        lo, hi = 0, self.n_plan - 1
+        if self._plan_rows(np.array([hi]))[0][0] <= s_mm:
+            return hi
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if self._plan_rows(np.array([mid]))[0][0] <= s_mm:
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    def _plan_rows(self, p: np.ndarray):
+        """(s, v, a, j) at plan rows ``p`` (sorted); the last row is at rest at s = L."""
+        s, v, a, j = self.plan.sample(p * self.cycle_s, sorted_input=True)
+        last = p == self.n_plan - 1
+        if last.any():
+            s[last], v[last], a[last], j[last] = self.plan.length_mm, 0.0, 0.0, 0.0
+        return s, v, a, j
+
+    def _locate(self, r: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Per output row, the plan row behind it (a held row repeats its dwell's row) and the
+        dwell that holds it (−1 for plan rows; None without dwells)."""
+        if not self.dwell_row.size:
+            return r, None
+        i = np.searchsorted(self.held_first, r, side="right") - 1  # last dwell starting at or before r
+        ic = np.maximum(i, 0)
+        held = np.where((i >= 0) & (r < self.held_first[ic] + self.dwell_cycles[ic]), ic, -1)
+        after = np.where(i >= 0, self.held_before[ic] + self.dwell_cycles[ic], 0)
+        return np.where(held >= 0, self.dwell_row[ic], r - after), held
+
+    def rows(self, lo: int, hi: int) -> Trajectory:
+        """Set-points ``lo … hi − 1`` of the stream."""
+        r = np.arange(lo, hi, dtype=np.int64)
+        p, held = self._locate(r)
+        s, v, a, j = self._plan_rows(p)
+        line = self.plan.line_at(s, sorted_input=True)
+        if held is not None and (held >= 0).any():
+            is_held = held >= 0
+            s[is_held] = self.dwell_s_mm[held[is_held]]
+            v[is_held] = a[is_held] = j[is_held] = 0.0
+        pos = np.asarray(self.position_at(s), dtype=float).reshape(s.size, 3)
+        return Trajectory(self.cycle_s, r * self.cycle_s, s, v, a, j, line, pos)
+
+    def __iter__(self):
+        """SetpointChunk after SetpointChunk, in order."""
+        before = None
+        for lo in range(0, self.n_rows, self.chunk):
+            hi = min(lo + self.chunk, self.n_rows)
+            rows = self.rows(lo, hi)
+            if before is None:  # at rest before t = 0
+                before = np.repeat(rows.pos_mm[:1], 3, axis=0)
+            next_s = float(self._plan_rows(self._locate(np.array([hi]))[0])[0][0]) if hi < self.n_rows else float("nan")
+            yield SetpointChunk(lo, rows, before, next_s)
+            before = np.concatenate([before, rows.pos_mm[-3:]])[-3:]
+
+
+def concatenate(chunks) -> Trajectory:
+    """One Trajectory from consecutive chunks' rows (Trajectory objects)."""
+    chunks = list(chunks)
+    if len(chunks) == 1:
+        return chunks[0]
+    names = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
+    return Trajectory(chunks[0].cycle_s, *(np.concatenate([getattr(c, n) for c in chunks]) for n in names))
+
+
 def interpolate(plan: FeedPlan, position: Union[PositionFunction, PathSamples],
-                ipo_cycle_s: float) -> Trajectory:
-    """Sample the plan every IPO cycle.
+                ipo_cycle_s: float, dwells=()) -> Trajectory:
+    """Sample the plan every IPO cycle, the whole run in memory (see :class:`SetpointStream`
+    to go chunk by chunk).
 
     Parameters
     ----------
@@ -136,23 +295,14 @@ def interpolate(plan: FeedPlan, position: Union[PositionFunction, PathSamples],
         PathSamples (quintic Hermite through their positions, see ``hermite_position``).
     ipo_cycle_s : float
         Interpolation cycle T, s.
+    dwells : sequence of Dwell
+        Holds of the set-point (G4).
 
     Returns
     -------
     Trajectory
-        C = ceil(duration / T) + 1 set-points, from t = 0 to the first cycle at or after the
-        end of the plan.
+        C = ceil(duration / T) + 1 set-points (plus the dwell cycles), from t = 0 to the
+        first cycle at or after the end of the plan.
     """
-    if not ipo_cycle_s > 0.0:
-        raise ValueError(f"interpolate: ipo_cycle_s must be > 0, got {ipo_cycle_s}")
-    position_at = hermite_position(position) if isinstance(position, PathSamples) else position
-    n = int(np.ceil(plan.duration_s / ipo_cycle_s - 1e-9))
-    t = np.arange(n + 1) * ipo_cycle_s
-    s, v, a, j = plan.sample(t)
-    # the last cycle is at (or within 1e-9 cycles before) the end of the plan: at rest at L
-    s[-1], v[-1], a[-1], j[-1] = plan.length_mm, 0.0, 0.0, 0.0
-    pos = np.empty((t.size, 3))
-    for lo in range(0, t.size, POSITION_CHUNK):  # bounded temporaries in the path evaluation
-        hi = min(lo + POSITION_CHUNK, t.size)
-        pos[lo:hi] = np.asarray(position_at(s[lo:hi]), dtype=float).reshape(hi - lo, 3)
-    return Trajectory(ipo_cycle_s, t, s, v, a, j, plan.line_at(s), pos)
+    stream = SetpointStream(plan, position, ipo_cycle_s, dwells)
+    return concatenate(c.rows for c in stream)

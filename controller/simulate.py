@@ -4,8 +4,9 @@
     path     = build_path(blocks, settings)           controller/path/      blocks -> r(s)
     samples  = path_samples(path, machine)            (here)                r(s) -> planner grid
     plan     = plan_feed(samples, limits, profile)    controller/planner/   -> s(t), v(t), a(t)
-    traj     = interpolate(plan, r, T_ipo)            controller/interpolator.py  set-points
-    response = simulate_drives(t, set-points, drives) machine_models/drives.py    actual positions
+    cycles   = run_cycles(SetpointStream(plan, r, T_ipo), DriveStream(drives), LimitChecker(limits))
+                                                      controller/cycles.py  every IPO cycle, chunk by chunk:
+                                                      set-points -> drives -> limit checks -> running measures
     metrics  = measure(...)                           (here; controller/analysis for reports)
 
 The run starts at rest at the start position (the machine model's ``start_mm``,
@@ -25,16 +26,15 @@ import numpy as np
 
 from controller import __version__
 from controller.errors import CncError
-from controller.interpolator import Trajectory, interpolate
+from controller.cycles import ChunkHook, CycleRun, run_cycles
+from controller.interpolator import Dwell, SetpointStream, Trajectory
 from controller.nc import Dynamics, NcProgram, read_program
 from controller.path import Path, PathSettings, build_path
 from controller.planner import FeedPlan, LimitReason, PathSamples, PlannerLimits, Profile, plan_feed
-from controller.violations import LimitViolation, check_limits
+from controller.violations import LimitChecker, LimitViolation
 from machine_models import MachineModel, load_machine
-from machine_models.drives import AxisResponse, simulate_drives
+from machine_models.drives import AxisResponse, DriveStream, feedforward_mode
 
-#: Rows per chunk in the whole-run array passes (bounded temporaries).
-CHUNK = 1 << 20
 #: Planner grid step along the path (block boundaries, knees and stops are always on it).
 DEFAULT_STEP_MM = 0.25
 #: Tangents closer than this are one direction at a joint (no knee), rad.
@@ -45,7 +45,12 @@ Progress = Callable[[str], None]
 
 @dataclass(frozen=True, eq=False)
 class SimulationResult:
-    """Everything one run produced; ``metrics`` is the JSON-able summary (``metrics.json``)."""
+    """Everything one run produced; ``metrics`` is the JSON-able summary (``metrics.json``).
+
+    ``trajectory`` and ``response`` hold every IPO cycle when ``stride`` is 1, else every
+    ``stride``-th one (long runs, :data:`controller.cycles.KEEP_ROWS`); the metrics are
+    always taken over every cycle.
+    """
 
     program: NcProgram
     machine: MachineModel
@@ -58,6 +63,7 @@ class SimulationResult:
     violations: tuple[LimitViolation, ...] = ()
     reference: Any = None
     dwell_total_s: float = 0.0
+    stride: int = 1
     extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -164,50 +170,33 @@ def _profile(program: NcProgram) -> Profile:
     return Profile.BRISK if dyn and dyn <= {Dynamics.BRISK, Dynamics.DRIVE} else Profile.SOFT
 
 
-def _hold_dwells(traj: Trajectory, path: Path) -> tuple[Trajectory, float]:
-    """Repeat the set-point at each dwell's s for the dwell time (the plan stops there)."""
-    dwells = [(e.s_mm, e.dwell_s) for e in path.events if e.kind == "dwell" and e.dwell_s > 0]
-    if not dwells:
-        return traj, 0.0
-    cycle = traj.cycle_s
-    counts = np.ones(traj.t_s.size, dtype=np.int64)
-    where = np.zeros(traj.t_s.size, dtype=np.int64)  # dwell number + 1 for the held rows
-    dwell_s_mm = np.zeros(len(dwells) + 1)
-    total = 0.0
-    for i, (s_mm, seconds) in enumerate(dwells):
-        # the last set-point at or before the dwell point (the plan comes to rest there)
-        k = max(int(np.searchsorted(traj.s_mm, s_mm + 1e-9, side="right")) - 1, 0)
-        n = int(round(seconds / cycle))
-        counts[k] += n
-        where[k] = i + 1
-        dwell_s_mm[i + 1] = s_mm
-        total += n * cycle
-
-    def rep(a):
-        return np.repeat(a, counts, axis=0)
-
-    # the repeated rows stand still at the exact dwell point
-    first = np.cumsum(counts) - counts
-    still = np.ones(int(counts.sum()), dtype=bool)
-    still[first] = False
-    t = np.arange(int(counts.sum())) * cycle
-    feed, s, pos = rep(traj.feed_mm_s), rep(traj.s_mm), rep(traj.pos_mm)
-    feed[still] = 0.0
-    dwell_no = rep(where)
-    s[still] = dwell_s_mm[dwell_no[still]]
-    pos[still] = path.evaluate(s[still], 0)[0]
-    acc, jerk = rep(traj.path_accel_mm_s2), rep(traj.path_jerk_mm_s3)
-    acc[still] = jerk[still] = 0.0
-    return Trajectory(cycle, t, s, feed, acc, jerk, rep(traj.line), pos), total
+def _dwells(path: Path, cycle_s: float) -> list[Dwell]:
+    """The G4 holds of the path, in IPO cycles."""
+    return [Dwell(e.s_mm, int(round(e.dwell_s / cycle_s))) for e in path.events
+            if e.kind == "dwell" and e.dwell_s > 0]
 
 
-def _feedforward_mask(program: NcProgram, path: Path, traj: Trajectory, machine: MachineModel):
+def _drive_stream(program: NcProgram, path: Path, machine: MachineModel, cycle_s: float):
+    """The drives' stream and, where FFWON/FFWOF switch along the program, the per-row mask."""
     states = [b.modal.feedforward for b in program.blocks]
-    if all(v is None for v in states):
-        return None  # each drive's default
+    if all(v is None for v in states):  # each drive's default
+        return DriveStream(machine.drives, cycle_s, [feedforward_mode(d, [d.feedforward]) for d in machine.drives]), None
     default = machine.drives.x.feedforward
     per_block = np.array([default if v is None else v for v in states], dtype=bool)
-    return per_block[path.block_at(traj.s_mm)]
+    modes = [feedforward_mode(d, per_block) for d in machine.drives]
+    stream = DriveStream(machine.drives, cycle_s, modes)
+    if "switching" not in modes:
+        return stream, None
+    return stream, lambda s_mm: per_block[path.block_at(s_mm)]
+
+
+def _interp_sorted(xp: np.ndarray, fp: np.ndarray):
+    """``x -> np.interp(x, xp, fp)`` for sorted x, searching only the span of xp that x covers."""
+    def at(x: np.ndarray) -> np.ndarray:
+        lo = max(int(np.searchsorted(xp, x[0])) - 1, 0)
+        hi = int(np.searchsorted(xp, x[-1], side="right")) + 1
+        return np.interp(x, xp[lo:hi], fp[lo:hi])
+    return at
 
 
 def simulate(
@@ -221,6 +210,7 @@ def simulate(
     step_mm: float = DEFAULT_STEP_MM,
     progress: Progress | None = None,
     cam: tuple[np.ndarray, np.ndarray] | None = None,
+    on_chunk: ChunkHook | None = None,
 ) -> SimulationResult:
     """Run a program through the virtual controller and the drives.
 
@@ -241,6 +231,9 @@ def simulate(
     cam : (points (K, 3) mm, lines (K,)), optional
         The CAM reference polyline for Er and the total error (default: the program's own
         programmed points, :func:`cam_points`).
+    on_chunk : callable, optional
+        Called with every chunk of set-points (a Trajectory) and their actual positions
+        ((n, 3) mm), in order: every IPO cycle, e.g. for a trace file.
     """
     say = progress or (lambda stage: None)
     mach = _as_machine(machine, overrides)
@@ -256,38 +249,49 @@ def simulate(
     profile = _profile(prog)
     say("planning the feed")
     plan = plan_feed(samples, limits, profile)
-    say("interpolating")
-    traj = interpolate(plan, lambda s: path.evaluate(s, 0)[0], mach.controller.ipo_cycle_s)
-    traj, dwell_s = _hold_dwells(traj, path)
-    say("drives")
-    response = simulate_drives(traj.t_s, traj.pos_mm, mach.drives, _feedforward_mask(prog, path, traj, mach))
-    say("checking limits")
+    say("interpolating, drives, limit checks")
+    cycle_s = mach.controller.ipo_cycle_s
+    stream = SetpointStream(plan, _position_at(path), cycle_s, _dwells(path, cycle_s))
+    drives, ffw = _drive_stream(prog, path, mach, cycle_s)
     axes = mach.axes.as_arrays()
-    violations = check_limits(traj, axes["max_velocity_mm_s"], axes["max_accel_mm_s2"], axes["max_jerk_mm_s3"],
-                              limits.max_accel_ovl_factor, samples.knee_s_mm, jumps,
-                              judge_jerk=profile is Profile.SOFT)
+    checker = LimitChecker(axes["max_velocity_mm_s"], axes["max_accel_mm_s2"], axes["max_jerk_mm_s3"],
+                           limits.max_accel_ovl_factor, samples.knee_s_mm, jumps,
+                           judge_jerk=profile is Profile.SOFT)
+    cycles = run_cycles(stream, drives, checker, _interp_sorted(samples.s_mm, samples.feed_mm_s), ffw, on_chunk)
+    dwell_s = stream.dwell_total_s
     ref = None
     if reference:
         say("time-optimal reference (toppra)")
         from controller.planner.reference import reference_time
 
         ref = reference_time(samples, limits)
-    contour = _contour_error(traj, response)
-    metrics = measure(prog, path, samples, plan, traj, response, violations, mach, dwell_s, ref, contour)
+    metrics = measure(prog, path, samples, plan, cycles, mach, dwell_s, ref)
     say("error measures")
-    analysis = analyse(prog, path, samples, plan, traj, response, dwell_s, cam)
+    traj, response = cycles.trajectory, cycles.response
+    analysis = analyse(prog, path, samples, plan, traj, response, dwell_s, cam, cycles.stride)
     metrics.update(flat_measures(analysis))
-    if analysis.contour is not None and traj.t_s.size <= MAX_EXACT_SAMPLES:
+    if analysis.contour is not None and cycles.stride == 1 and traj.t_s.size <= MAX_EXACT_SAMPLES:
         # every sample was measured exactly: the exact distance is the contour error
         metrics["contour_error_method"] = "exact distance to the commanded path, every IPO sample"
         metrics["max_contour_error_mm"] = metrics["max_exact_contour_error_mm"]
         metrics["rms_contour_error_mm"] = metrics["rms_exact_contour_error_mm"]
     else:
+        every = cycles.stride * int(np.ceil(traj.t_s.size / MAX_EXACT_SAMPLES))
         metrics["contour_error_method"] = (f"first order (normal to the commanded velocity), every IPO sample; "
-                                           f"exact on every {int(np.ceil(traj.t_s.size / MAX_EXACT_SAMPLES))}th")
+                                           f"exact on every {every}th")
     metrics["analysis"] = analysis_summary(analysis)
-    return SimulationResult(prog, mach, path, samples, plan, traj, response, metrics, violations, ref, dwell_s,
-                            extra={"measures": analysis, "contour_first_order_mm": contour})
+    return SimulationResult(prog, mach, path, samples, plan, traj, response, metrics, cycles.violations, ref,
+                            dwell_s, cycles.stride,
+                            extra={"measures": analysis, "contour_first_order_mm": cycles.contour_first_order_mm})
+
+
+def _position_at(path: Path):
+    """r(s) for sorted s (the set-point stream's chunks), (n, 3) mm."""
+    try:
+        path.evaluate(np.zeros(2), 0, sorted_input=True)
+    except TypeError:  # a path without the sorted lookup
+        return lambda s: path.evaluate(s, 0)[0]
+    return lambda s: path.evaluate(s, 0, sorted_input=True)[0]
 
 
 #: Exact distances (Er, contour, total) use at most this many IPO samples (evenly strided) on long
@@ -332,11 +336,11 @@ def cam_points(program: NcProgram, path: Path) -> tuple[np.ndarray, np.ndarray]:
     return pts[keep], np.asarray(lines)[keep]
 
 
-def analyse(prog, path, samples, plan, traj, response, dwell_s, cam=None):
+def analyse(prog, path, samples, plan, traj, response, dwell_s, cam=None, stride: int = 1):
     """The controller/analysis measures of one run (Er, contour, total error, slowdown, proxies).
 
     ``cam``: the reference polyline ``(points (K, 3), lines (K,))``; default: the program's own
-    programmed points (:func:`cam_points`).
+    programmed points (:func:`cam_points`).  ``stride``: ``traj`` holds every stride-th IPO cycle.
     """
     from controller.analysis import Curve, RunArrays, measure_run
 
@@ -349,7 +353,8 @@ def analyse(prog, path, samples, plan, traj, response, dwell_s, cam=None):
     binding = vl.reason[np.clip(np.searchsorted(vl.s_mm, traj.s_mm[idx]), 0, vl.s_mm.size - 1)]
     feed_prog = np.interp(traj.s_mm[idx], samples.s_mm, samples.feed_mm_s)
     run = RunArrays(
-        t_s=traj.t_s[idx] if step == 1 else np.arange(idx.size) * traj.cycle_s * step, s_mm=traj.s_mm[idx],
+        t_s=traj.t_s[idx] if step * stride == 1 else np.arange(idx.size) * traj.cycle_s * step * stride,
+        s_mm=traj.s_mm[idx],
         pos_mm=traj.pos_mm[idx], feed_mm_s=traj.feed_mm_s[idx], line=traj.line[idx],
         act_mm=response.actual_mm[idx], feed_prog_mm_s=feed_prog, binding=binding,
         names={int(r): r.name.lower() for r in LimitReason}, rapid=path.rapid_at(traj.s_mm[idx]),
@@ -392,64 +397,40 @@ def analysis_summary(m) -> dict[str, Any]:
     return to_jsonable(m.summary())
 
 
-def measure(prog, path, samples, plan, traj, response, violations, machine, dwell_s, ref,
-            contour: np.ndarray) -> dict[str, Any]:
-    """The summary numbers of one run (the keys of ``metrics.json``); ``contour`` is the
-    first-order contour error per IPO cycle (:func:`_contour_error`), mm."""
+def measure(prog, path, samples, plan, cycles: CycleRun, machine, dwell_s, ref) -> dict[str, Any]:
+    """The summary numbers of one run (the keys of ``metrics.json``), from the plan and the
+    cycle loop's measures over every IPO cycle."""
     s = samples.s_mm
     ds = np.diff(s)
     feed_mid = samples.feed_mm_s[:-1]
     length = float(path.length_mm)
     nominal = float(np.sum(ds / feed_mid)) + dwell_s
-    cycle = float(traj.t_s[-1])
-    # time share below 50 % / 90 % of the programmed feed (feed motion only, dwell excluded)
-    prog_feed = np.interp(traj.s_mm, s, samples.feed_mm_s)
-    moving = traj.feed_mm_s > 0
-    ratio = np.where(prog_feed > 0, traj.feed_mm_s / prog_feed, 1.0)
-    n_cycles = max(int(moving.sum()), 1)
-    err = response.following_error_mm
+    cycle = cycles.cycle_time_s
+    err = cycles.max_following_per_axis_mm
     metrics = {
         "cycle_time_s": cycle,
         "nominal_time_s": nominal,
         "path_length_mm": length,
         "slowdown": cycle / nominal if nominal > 0 else float("nan"),
-        "time_share_below_50pct": float(np.sum(moving & (ratio < 0.5)) / n_cycles),
-        "time_share_below_90pct": float(np.sum(moving & (ratio < 0.9)) / n_cycles),
-        "max_contour_error_mm": float(np.max(contour)),
-        "rms_contour_error_mm": float(np.sqrt(np.mean(contour**2))),
-        "max_following_error_mm": float(np.max(np.abs(err))),
-        "max_following_error_per_axis_mm": [float(v) for v in np.max(np.abs(err), axis=0)],
-        "limit_violations": len(violations),
-        "violations": [v.to_dict() for v in violations],
+        "time_share_below_50pct": cycles.time_share_below_50pct,
+        "time_share_below_90pct": cycles.time_share_below_90pct,
+        "max_contour_error_mm": cycles.max_contour_mm,
+        "rms_contour_error_mm": cycles.rms_contour_mm,
+        "max_following_error_mm": float(np.max(err)),
+        "max_following_error_per_axis_mm": [float(v) for v in err],
+        "limit_violations": len(cycles.violations),
+        "violations": [v.to_dict() for v in cycles.violations],
         "blocks": len(prog.blocks),
         "dwell_time_s": dwell_s,
         "profile": plan.profile.value,
-        "ipo_cycle_s": traj.cycle_s,
+        "ipo_cycle_s": cycles.trajectory.cycle_s,
+        "ipo_cycles": cycles.n_rows,
         "slowest_zones": slowest_zones(plan, samples),
     }
     if ref is not None:
         metrics["reference_time_s"] = float(ref.reference_time_s) + dwell_s
         metrics["cycle_time_over_reference"] = cycle / metrics["reference_time_s"]
     return metrics
-
-
-def _contour_error(traj: Trajectory, response: AxisResponse) -> np.ndarray:
-    """Distance of the actual position from the commanded path, to first order, mm (C,).
-
-    The part of (actual − commanded) normal to the path direction, which is the direction of
-    the commanded axis velocity (exact for the contour error of a straight path, and to first
-    order in error/radius on curves).  At rest the whole deviation counts.
-    """
-    out = np.empty(traj.t_s.size)
-    for lo in range(0, out.size, CHUNK):
-        hi = min(lo + CHUNK, out.size)
-        e = response.actual_mm[lo:hi] - traj.pos_mm[lo:hi]
-        v = traj.derivative(1, lo, hi)
-        speed2 = np.einsum("ij,ij->i", v, v)
-        along = np.divide(np.einsum("ij,ij->i", e, v), speed2, out=np.zeros_like(speed2), where=speed2 > 1e-18)
-        normal = e - along[:, None] * v
-        out[lo:hi] = np.sqrt(np.einsum("ij,ij->i", normal, normal))
-    return out
 
 
 def slowest_zones(plan: FeedPlan, samples: PathSamples, count: int = 5) -> list[dict[str, Any]]:

@@ -42,14 +42,89 @@ class LimitViolation:
                 "cycles": self.cycles, "t_s": self.t_s, "line": self.line}
 
 
-def _near(s_mm: np.ndarray, points_mm: np.ndarray, before: int, after: int) -> np.ndarray:
-    """Mask of set-points within [c - before, c + after) of each joint's first cycle c (vectorised)."""
-    mask = np.zeros(s_mm.size + 1, dtype=np.int64)
-    if points_mm.size:
-        c = np.searchsorted(s_mm, points_mm)
-        np.add.at(mask, np.clip(c - before, 0, s_mm.size), 1)
-        np.add.at(mask, np.clip(c + after, 0, s_mm.size), -1)
+def _windows(index: np.ndarray, lo: int, hi: int, before: int, after: int) -> np.ndarray:
+    """Mask of rows lo … hi − 1 within [c − before, c + after) of any c in ``index`` (global rows)."""
+    mask = np.zeros(hi - lo + 1, dtype=np.int64)
+    if index.size:
+        np.add.at(mask, np.clip(index - before - lo, 0, hi - lo), 1)
+        np.add.at(mask, np.clip(index + after - lo, 0, hi - lo), -1)
     return np.cumsum(mask)[:-1] > 0
+
+
+class LimitChecker:
+    """The limit checks fed chunk by chunk (:class:`controller.interpolator.SetpointChunk`),
+    in order; :meth:`result` gives the violations of everything fed.
+
+    Parameters are those of :func:`check_limits` (without the trajectory).
+    """
+
+    #: cycles around a knee's first cycle c: [c − 1, c + 3) judged at (1 + f)·a_max, and the
+    #: jerk not judged on [c − 1, c + 4) around knees and curvature jumps
+    KNEE_WINDOW, JERK_WINDOW = (1, 3), (1, 4)
+
+    def __init__(self, v_max, a_max, j_max, ovl_factor: float, knee_s_mm=(), jump_s_mm=(),
+                 judge_jerk: bool = True) -> None:
+        self.limits = {"velocity": np.asarray(v_max, float), "acceleration": np.asarray(a_max, float),
+                       "jerk": np.asarray(j_max, float)}
+        self.ovl_factor = float(ovl_factor)
+        self.knees = np.sort(np.asarray(knee_s_mm, dtype=float))
+        self.exempt = np.sort(np.concatenate([self.knees, np.asarray(jump_s_mm, dtype=float)]))
+        self.quantities = QUANTITIES if judge_jerk else QUANTITIES[:2]
+        # per (quantity, axis): worst ratio, its time, line and limit, and the count above the limit
+        self.worst = {(q, i): (0.0, 0.0, 0, 0.0, 0) for q in self.quantities for i in range(3)}
+        self.s_last: float | None = None  # s of the last row fed
+        self.recent = {"knee": np.zeros(0, np.int64), "exempt": np.zeros(0, np.int64)}
+
+    def _first_cycles(self, name: str, points: np.ndarray, s: np.ndarray, next_s: float, lo: int,
+                      reach: int) -> np.ndarray:
+        """Global first cycles c (first row with s ≥ point) of the points met in this chunk or
+        at the next row (whose window opens here), plus those of earlier chunks whose window
+        still reaches into this one."""
+        end = s[-1] if np.isnan(next_s) else next_s
+        first = points <= end if self.s_last is None else (points > self.s_last) & (points <= end)
+        new = lo + np.searchsorted(s, points[first])  # lo + len(s) for the next row
+        index = np.concatenate([self.recent[name], new])
+        self.recent[name] = index[index + reach > lo + s.size]
+        return index
+
+    def update(self, chunk) -> None:
+        """Judge the rows of one SetpointChunk."""
+        rows = chunk.rows
+        s, lo = rows.s_mm, chunk.start
+        if s.size == 0:
+            return
+        hi = lo + s.size
+        nxt = chunk.next_s_mm
+        at_knee = _windows(self._first_cycles("knee", self.knees, s, nxt, lo, self.KNEE_WINDOW[1]), lo, hi,
+                           *self.KNEE_WINDOW)
+        skip_jerk = _windows(self._first_cycles("exempt", self.exempt, s, nxt, lo, self.JERK_WINDOW[1]), lo, hi,
+                             *self.JERK_WINDOW)
+        self.s_last = float(s[-1] if np.isnan(nxt) else nxt)
+        for order, quantity in enumerate(self.quantities, start=1):
+            values = np.abs(chunk.derivative(order))
+            for i in range(3):
+                limit = self.limits[quantity][i]
+                ratio = values[:, i] / limit
+                if quantity == "acceleration" and at_knee.any():
+                    ratio[at_knee] /= 1.0 + self.ovl_factor
+                if quantity == "jerk":
+                    ratio[skip_jerk] = 0.0
+                k = int(np.argmax(ratio))
+                best, t_s, line, best_lim, count = self.worst[(quantity, i)]
+                count += int(np.count_nonzero(ratio > 1.0 + REL_TOL))
+                if ratio[k] > best:
+                    lim = limit * (1.0 + self.ovl_factor) if quantity == "acceleration" and at_knee[k] else limit
+                    best, t_s, line, best_lim = float(ratio[k]), float(rows.t_s[k]), int(rows.line[k]), float(lim)
+                self.worst[(quantity, i)] = (best, t_s, line, best_lim, count)
+
+    def result(self) -> tuple[LimitViolation, ...]:
+        out: list[LimitViolation] = []
+        for quantity in self.quantities:
+            for i, axis in enumerate("xyz"):
+                best, t_s, line, lim, count = self.worst[(quantity, i)]
+                if count:
+                    out.append(LimitViolation(axis, quantity, best * lim, lim, count, t_s, line))
+        return tuple(out)
 
 
 def check_limits(traj, v_max, a_max, j_max, ovl_factor: float, knee_s_mm=(), jump_s_mm=(),
@@ -59,7 +134,7 @@ def check_limits(traj, v_max, a_max, j_max, ovl_factor: float, knee_s_mm=(), jum
     Parameters
     ----------
     traj : Trajectory
-        Set-points with ``vel_mm_s``, ``acc_mm_s2``, ``jerk_mm_s3`` (C, 3), ``s_mm``, ``t_s``, ``line`` (C,).
+        Set-points, every IPO cycle: ``pos_mm`` (C, 3), ``s_mm``, ``t_s``, ``line`` (C,).
     v_max, a_max, j_max : array-like, shape (3,)
         Axis limits, mm/s, mm/s², mm/s³.
     ovl_factor : float
@@ -69,38 +144,7 @@ def check_limits(traj, v_max, a_max, j_max, ovl_factor: float, knee_s_mm=(), jum
     judge_jerk : bool
         False for BRISK (no jerk limit by definition).
     """
-    s = traj.s_mm
-    knees = np.asarray(knee_s_mm, dtype=float)
-    jumps = np.asarray(jump_s_mm, dtype=float)
-    at_knee = _near(s, knees, 1, 3)
-    skip_jerk = _near(s, np.concatenate([knees, jumps]), 1, 4)
-    limits = {"velocity": np.asarray(v_max, float), "acceleration": np.asarray(a_max, float),
-              "jerk": np.asarray(j_max, float)}
-    quantities = QUANTITIES if judge_jerk else QUANTITIES[:2]
-    # per (quantity, axis): worst ratio, its index and limit, and the count above the limit
-    worst = {(q, i): (0.0, -1, 0.0, 0) for q in quantities for i in range(3)}
-    for lo in range(0, s.size, CHUNK):  # chunks: the derivatives are not stored (Trajectory)
-        hi = min(lo + CHUNK, s.size)
-        for order, quantity in enumerate(quantities, start=1):
-            values = np.abs(traj.derivative(order, lo, hi))
-            for i in range(3):
-                lim = np.full(hi - lo, limits[quantity][i])
-                if quantity == "acceleration":
-                    lim[at_knee[lo:hi]] *= 1.0 + ovl_factor
-                ratio = values[:, i] / lim
-                if quantity == "jerk":
-                    ratio[skip_jerk[lo:hi]] = 0.0
-                k = int(np.argmax(ratio))
-                best, idx, best_lim, count = worst[(quantity, i)]
-                count += int(np.count_nonzero(ratio > 1.0 + REL_TOL))
-                if ratio[k] > best:
-                    best, idx, best_lim = float(ratio[k]), lo + k, float(lim[k])
-                worst[(quantity, i)] = (best, idx, best_lim, count)
-    out: list[LimitViolation] = []
-    for quantity in quantities:
-        for i, axis in enumerate("xyz"):
-            best, idx, lim, count = worst[(quantity, i)]
-            if count:
-                out.append(LimitViolation(axis, quantity, best * lim, lim, count, float(traj.t_s[idx]),
-                                          int(traj.line[idx])))
-    return tuple(out)
+    checker = LimitChecker(v_max, a_max, j_max, ovl_factor, knee_s_mm, jump_s_mm, judge_jerk)
+    for chunk in traj.chunks(CHUNK):
+        checker.update(chunk)
+    return checker.result()

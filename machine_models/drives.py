@@ -127,8 +127,8 @@ H = (Kv + k_ffw·s)/D (with T_eq > 0 the superposition is used even for a consta
 the FOH of the third-order H loses accuracy for T_eq ≪ dt, the superposition does not).
 For T_eq = 0, c ≡ 0 and w_k = m_k·k_ffw·s_k: the computation is exactly (bit for bit)
 the one of the model without symmetrisation.  Equal drives share their filters.
-Everything runs with ``scipy.signal.lfilter`` / ``np.convolve`` on the whole array: no
-per-sample Python loop.  The result is exact at the samples for any dt (dt need not be
+Everything runs with ``scipy.signal.lfilter``, on the whole array or chunk by chunk with the
+filter states carried over (:class:`DriveStream`): no per-sample Python loop.  The result is exact at the samples for any dt (dt need not be
 small against T_v or T_eq).  The axis starts at rest at the first command (zero initial
 state, increments from x_cmd[0]).
 """
@@ -285,6 +285,8 @@ def simulate_drives(
     ------
     ValueError
         Bad shapes, or ``t_s`` not equally spaced.
+
+    One chunk of :class:`DriveStream` (which feeds long runs chunk by chunk).
     """
     cmd = np.asarray(pos_cmd_mm, dtype=float)
     n = _check_shapes(t_s, cmd)
@@ -292,18 +294,59 @@ def simulate_drives(
         return AxisResponse(cmd, np.zeros_like(cmd))
     dt = _sample_period(np.asarray(t_s, dtype=float))
     masks = _feedforward_masks(feedforward, drives, n)
-    error = np.empty_like(cmd)
-    filters: dict[tuple[DriveParams, str], _Filters] = {}  # equal drives share them
-    for i, (drive, mask) in enumerate(zip(drives, masks, strict=True)):
-        key = (drive, _pattern(drive, mask))
-        if key not in filters:
-            filters[key] = _discretise(drive, dt, key[1])
-        deviation = cmd[:, i] - cmd[0, i]  # contiguous copy of one axis
-        error[:, i] = _axis_error(filters[key], dt, deviation, mask)
+    modes = [_pattern(drive, mask) for drive, mask in zip(drives, masks, strict=True)]
+    stream = DriveStream(drives, dt, modes)
+    error = stream.following_error(cmd, masks[0] if len(set(map(id, masks))) == 1 else np.column_stack(masks))
     actual = cmd - error
     for arr in (actual, error):  # fresh arrays: freeze in place instead of copying
         arr.setflags(write=False)
     return AxisResponse(actual, error)
+
+
+class DriveStream:
+    """The three drives fed chunk by chunk: the filter states carry over between chunks,
+    so any split of a set-point stream gives the result of one whole pass (to rounding).
+
+    Parameters
+    ----------
+    drives : Drives
+    dt : float
+        Sample period (the IPO cycle), s.
+    modes : sequence of 3 str
+        Per axis ``"off"``, ``"on"`` (feedforward constant) or ``"switching"`` (a mask per
+        sample is passed to :meth:`following_error`); see :func:`feedforward_mode`.
+
+    The axes start at rest at the first command of the first chunk.
+    """
+
+    def __init__(self, drives: Drives, dt: float, modes) -> None:
+        self.dt = float(dt)
+        filters: dict[tuple[DriveParams, str], _Filters] = {}  # equal drives share them
+        self.axes: list[_AxisState] = []
+        for drive, mode in zip(drives, modes, strict=True):
+            key = (drive, mode)
+            if key not in filters:
+                filters[key] = _discretise(drive, self.dt, mode)
+            self.axes.append(_AxisState(filters[key], self.dt))
+
+    def following_error(self, cmd_mm: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Following error of the next chunk of set-points, (n, 3) mm.
+
+        ``cmd_mm`` : (n, 3) commanded positions, mm; ``mask`` : (n,) or (n, 3) bool, feedforward
+        on the interval from each sample to the next (only read for ``"switching"`` axes).
+        """
+        cmd = np.asarray(cmd_mm, dtype=float)
+        error = np.empty_like(cmd)
+        for i, axis in enumerate(self.axes):
+            m = None if mask is None else (mask if mask.ndim == 1 else mask[:, i])
+            error[:, i] = axis.error(np.ascontiguousarray(cmd[:, i]), m)
+        return error
+
+
+def feedforward_mode(drive: DriveParams, states) -> str:
+    """``"off"``, ``"on"`` or ``"switching"`` for a drive whose feedforward takes the bool
+    values ``states`` (a set or an array) along a run."""
+    return _pattern(drive, np.asarray(sorted(set(np.asarray(states, dtype=bool).ravel().tolist())), dtype=bool))
 
 
 @dataclass(frozen=True, slots=True)
@@ -358,38 +401,69 @@ def _discretise(drive: DriveParams, dt: float, pattern: str) -> _Filters:
     )
 
 
-def _axis_error(
-    filters: _Filters, dt: float, deviation: np.ndarray, mask: np.ndarray
-) -> np.ndarray:
-    """Following error of one axis, shape (N,), from its deviation from the first command.
+class _AxisState:
+    """One axis: its filters and their states between chunks (module docstring).
 
-    The error transfer function 1 − H(s) has a zero at s = 0 (integral action: no error
-    at standstill), so its FOH discretisation factors as (1 − z⁻¹)·C(z)/A(z).  Filtering
-    the set-point increments with C/A keeps the error free of any drift with the
-    absolute position.  Where feedforward is not folded into H (it switches, or T_eq > 0),
-    the parts the mask adds (ZOH of w, exponential hold of g, module docstring) have the
-    same poles and are superposed before the one recursive pass.
+    The error filter 1 − H, which has a zero at s = 0 (integral action: no error at
+    standstill), factors after FOH discretisation as (1 − z⁻¹)·C(z)/A(z): the set-point
+    increments are filtered with C/A, so the error never drifts with the absolute position.
+    Where feedforward is not folded into H (it switches, or T_eq > 0), the parts the mask
+    adds (ZOH of w, exponential hold of g) have the same poles and are superposed before
+    the one recursive pass.  The ZOH and exponential-hold numerators start with 0, so
+    their inputs are taken one sample late (w'[k] = w[k−1], which needs only the increments
+    up to k): the whole chain is causal and streams with the lfilter states.
     """
-    f = filters
-    step_mm = np.diff(deviation, prepend=deviation[0])  # x[k] − x[k−1], at rest before k = 0
-    if f.b_zoh is None:
-        return signal.lfilter(f.c, f.a, step_mm)
-    # w on each interval [t_k, t_k+1), where mask[k] holds.  The ZOH and exponential-hold
-    # numerators start with 0, so the values after the last sample never act.
-    w_mm_s = np.zeros_like(deviation)
-    np.multiply(step_mm[1:], f.w_gain * mask[:-1] / dt, out=w_mm_s[:-1])
-    numerator_mm = _fir(f.c, step_mm)
-    numerator_mm -= _fir(f.b_zoh, w_mm_s)
-    if f.b_exp is not None:
-        # c_k from the slope changes dt·(s_k − s_k−1) = step[k+1] − step[k] (s_−1 = 0, and
-        # step[0] = 0); the last one never acts.  w_mm_s is reused as the buffer.
-        slope_change_mm = w_mm_s
-        np.subtract(step_mm[1:], step_mm[:-1], out=slope_change_mm[:-1])
-        slope_change_mm[-1] = 0.0
-        amplitude_mm = signal.lfilter(f.amp_num, f.amp_den, slope_change_mm)
-        amplitude_mm *= mask  # g_k / Kv = m_k·c_k
-        numerator_mm -= _fir(f.b_exp, amplitude_mm)
-    return signal.lfilter([1.0], f.a, numerator_mm)
+
+    def __init__(self, filters: _Filters, dt: float) -> None:
+        f = self.f = filters
+        self.dt = dt
+        self.first: float | None = None  # the first command (the deviation's origin)
+        self.last_mm = 0.0  # last deviation
+        self.last_step_mm = 0.0
+        self.last_mask = False
+        self.zi_main = np.zeros(max(len(f.a), len(f.c)) - 1)
+        if f.b_zoh is not None:
+            assert f.b_zoh[0] == 0.0 and (f.b_exp is None or f.b_exp[0] == 0.0)
+            self.zi_c = np.zeros(len(f.c) - 1)
+            self.zi_zoh = np.zeros(len(f.b_zoh) - 2)
+            self.zi_den = np.zeros(len(f.a) - 1)
+            if f.b_exp is not None:
+                self.zi_amp = np.zeros(1)
+                self.zi_exp = np.zeros(len(f.b_exp) - 2)
+
+    def error(self, cmd_mm: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+        f = self.f
+        if self.first is None:
+            self.first = float(cmd_mm[0]) if cmd_mm.size else 0.0
+            self.last_mm = 0.0
+        deviation = cmd_mm - self.first
+        step_mm = np.diff(deviation, prepend=self.last_mm)  # x[k] − x[k−1], at rest before k = 0
+        if deviation.size:
+            self.last_mm = float(deviation[-1])
+        if f.b_zoh is None:
+            out, self.zi_main = signal.lfilter(f.c, f.a, step_mm, zi=self.zi_main)
+            return out
+        m = np.ones(step_mm.size, bool) if mask is None else np.asarray(mask, dtype=bool)
+        mask_prev = np.empty_like(m)  # m[k−1]: the interval that ends at sample k
+        mask_prev[0] = self.last_mask
+        mask_prev[1:] = m[:-1]
+        if m.size:
+            self.last_mask = bool(m[-1])
+        numerator_mm, self.zi_c = _fir(f.c, step_mm, self.zi_c)
+        w_mm_s = step_mm * (f.w_gain / self.dt) * mask_prev
+        part, self.zi_zoh = _fir(f.b_zoh[1:], w_mm_s, self.zi_zoh)
+        numerator_mm -= part
+        if f.b_exp is not None:
+            # slope changes dt·(s_k−1 − s_k−2) = step[k] − step[k−1] (step[−1] = 0 at rest)
+            slope_change_mm = np.diff(step_mm, prepend=self.last_step_mm)
+            amplitude_mm, self.zi_amp = signal.lfilter(f.amp_num, f.amp_den, slope_change_mm, zi=self.zi_amp)
+            amplitude_mm *= mask_prev  # g_k−1 / Kv = m_k−1·c_k−1
+            part, self.zi_exp = _fir(f.b_exp[1:], amplitude_mm, self.zi_exp)
+            numerator_mm -= part
+        if step_mm.size:
+            self.last_step_mm = float(step_mm[-1])
+        out, self.zi_den = signal.lfilter([1.0], f.a, numerator_mm, zi=self.zi_den)
+        return out
 
 
 def _error_filter(
@@ -439,9 +513,11 @@ def _exponential_hold(drive: DriveParams, dt: float, tau: float, a: np.ndarray) 
     return b
 
 
-def _fir(taps: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Causal FIR filter y[k] = Σ_i taps[i]·x[k−i], shape of ``x`` (x = 0 before the start)."""
-    return np.convolve(x, taps)[: x.shape[0]]
+def _fir(taps: np.ndarray, x: np.ndarray, zi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Causal FIR y[k] = Σ_i taps[i]·x[k−i] continuing from the state ``zi``: (y, new state)."""
+    if len(taps) == 1:
+        return taps[0] * x, zi
+    return signal.lfilter(taps, [1.0], x, zi=zi)
 
 
 def _check_shapes(t_s: np.ndarray, cmd: np.ndarray) -> int:

@@ -311,6 +311,16 @@ class VelocityLimit:
         return LimitReason(int(self.reason[k])), int(self.axis[k]), int(self.line[k]), float(self.v_mm_s[k])
 
 
+def _lookup(starts: np.ndarray, x: np.ndarray, sorted_input: bool) -> np.ndarray:
+    """``searchsorted(starts, x, side="right") − 1``; for sorted 1-D ``x`` only the slice of
+    ``starts`` that ``x`` spans is searched (a few cache lines instead of the whole table)."""
+    if not sorted_input or x.ndim != 1 or x.size < 2:
+        return np.searchsorted(starts, x, side="right") - 1
+    lo = max(int(np.searchsorted(starts, x[0], side="right")) - 1, 0)
+    hi = int(np.searchsorted(starts, x[-1], side="right"))
+    return np.searchsorted(starts[lo:hi], x, side="right") - 1 + lo
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class FeedPlan:
     """Motion along the path s(t) as piecewise-constant-jerk pieces.
@@ -350,15 +360,19 @@ class FeedPlan:
                      "line_start_s_mm", "line_no"):
             _frozen(getattr(self, name))
 
-    def sample(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def sample(self, t_s: np.ndarray, sorted_input: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Evaluate the plan at times ``t_s`` (any shape, s); outside [0, duration] it holds.
+
+        ``sorted_input``: the caller promises ``t_s`` is 1-D and non-decreasing; the piece
+        lookup then searches only the pieces between ``t_s[0]`` and ``t_s[-1]`` (same result,
+        cache-friendly on long plans).
 
         Returns
         -------
         s_mm, v_mm_s, a_mm_s2, j_mm_s3 : ndarray, same shape as ``t_s``
         """
         t = np.clip(np.asarray(t_s, dtype=float), 0.0, self.duration_s)
-        k = np.clip(np.searchsorted(self.t0_s, t, side="right") - 1, 0, self.t0_s.size - 1)
+        k = np.clip(_lookup(self.t0_s, t, sorted_input), 0, self.t0_s.size - 1)
         tau = np.minimum(t - self.t0_s[k], self.piece_duration_s[k])
         j = self.j_mm_s3[k]
         a = self.a0_mm_s2[k] + j * tau
@@ -369,7 +383,7 @@ class FeedPlan:
         v, a, j = (np.where(end, 0.0, x) for x in (v, a, j))
         return s, v, a, j
 
-    def line_at(self, s_mm: np.ndarray) -> np.ndarray:
-        """NC line at arc lengths ``s_mm`` (any shape)."""
-        r = np.searchsorted(self.line_start_s_mm, np.asarray(s_mm, dtype=float), side="right") - 1
+    def line_at(self, s_mm: np.ndarray, sorted_input: bool = False) -> np.ndarray:
+        """NC line at arc lengths ``s_mm`` (any shape; ``sorted_input`` as in :meth:`sample`)."""
+        r = _lookup(self.line_start_s_mm, np.asarray(s_mm, dtype=float), sorted_input)
         return self.line_no[np.clip(r, 0, self.line_no.size - 1)]

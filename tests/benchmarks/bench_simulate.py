@@ -29,7 +29,7 @@ def main() -> None:
         cpu, wall = time.process_time() - c0, time.perf_counter() - w0
         cycle = result.metrics["cycle_time_s"]
         split = ", ".join(f"{a} {b - t:.1f}" for (a, t), (_, b) in zip(stages, stages[1:] + [("end", w0 + wall)]))
-        print(f"| simulate `{name}` at {args.ipo * 1000:g} ms IPO | {result.trajectory.t_s.size} cycles | "
+        print(f"| simulate `{name}` at {args.ipo * 1000:g} ms IPO | {result.metrics['ipo_cycles']} cycles | "
               f"cycle time {cycle:.0f} s | {wall:.1f} s wall, {cpu:.1f} s CPU | {cycle / wall:.0f}x real time | "
               f"{peak_rss_mb():.0f} MB peak | {machine()} |")
         print(f"|   stages (s wall): {split} |")

@@ -1,0 +1,155 @@
+"""The per-IPO-cycle stages of one run, chunk by chunk: bounded memory for any program length.
+
+    for chunk in SetpointStream(plan, r, T_ipo, dwells):       controller/interpolator.py
+        error  = drives.following_error(chunk.pos, ffw mask)    machine_models/drives.py (DriveStream)
+        checks.update(chunk)                                     controller/violations.py (LimitChecker)
+        running measures (contour, following error, feed shares) here
+        keep every k-th row for the analysis and the figures; hand every row to ``on_chunk``
+
+Every measure in :class:`CycleRun` is taken over **every** IPO cycle; only the arrays kept
+for the analysis and the figures are decimated (``stride`` > 1 on runs longer than
+``KEEP_ROWS`` cycles).  A chunk of 65,536 rows keeps each stage's temporaries in cache.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.interpolator import SetpointChunk, SetpointStream, Trajectory, concatenate
+from controller.violations import LimitChecker, LimitViolation
+from machine_models.drives import AxisResponse, DriveStream
+
+#: Rows per chunk of the cycle loop.
+CHUNK_ROWS = 1 << 16
+#: At most this many rows are kept for the analysis and the figures (every k-th beyond).
+KEEP_ROWS = 1_000_000
+
+ChunkHook = Callable[[Trajectory, np.ndarray], None]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class CycleRun:
+    """What the cycle loop measured over every IPO cycle, and the rows it kept.
+
+    Attributes
+    ----------
+    n_rows : int
+        IPO cycles in the run (set-points, dwell holds included).
+    cycle_time_s : float
+        Time of the last set-point, s.
+    stride : int
+        Every ``stride``-th row was kept (and the last one).
+    trajectory : Trajectory
+        The kept set-points (every row when ``stride`` is 1).
+    response : AxisResponse
+        Actual positions and following errors of the kept rows, (K, 3) mm.
+    contour_first_order_mm : ndarray, shape (K,)
+        First-order contour error of the kept rows, mm.
+    max_contour_mm, rms_contour_mm : float
+        First-order contour error over every cycle, mm.
+    max_following_per_axis_mm : ndarray, shape (3,)
+        Largest |following error| per axis over every cycle, mm.
+    time_share_below_50pct, time_share_below_90pct : float
+        Share of the moving cycles whose path speed is below 50 % / 90 % of the programmed feed.
+    violations : tuple of LimitViolation
+    """
+
+    n_rows: int
+    cycle_time_s: float
+    stride: int
+    trajectory: Trajectory
+    response: AxisResponse
+    contour_first_order_mm: np.ndarray
+    max_contour_mm: float
+    rms_contour_mm: float
+    max_following_per_axis_mm: np.ndarray
+    time_share_below_50pct: float
+    time_share_below_90pct: float
+    violations: tuple[LimitViolation, ...]
+
+
+def contour_error_first_order(chunk: SetpointChunk, error_mm: np.ndarray) -> np.ndarray:
+    """Distance of the actual position from the commanded path, to first order, mm (n,).
+
+    The part of (actual − commanded) = −error normal to the path direction, which is the
+    direction of the commanded axis velocity (exact for the contour error of a straight path,
+    and to first order in error/radius on curves).  At rest the whole deviation counts.
+    """
+    v = chunk.derivative(1)
+    speed2 = np.einsum("ij,ij->i", v, v)
+    along = np.divide(np.einsum("ij,ij->i", error_mm, v), speed2, out=np.zeros_like(speed2), where=speed2 > 1e-18)
+    normal = error_mm - along[:, None] * v
+    return np.sqrt(np.einsum("ij,ij->i", normal, normal))
+
+
+def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecker,
+               programmed_feed: Callable[[np.ndarray], np.ndarray],
+               feedforward: Callable[[np.ndarray], np.ndarray] | None = None,
+               on_chunk: ChunkHook | None = None, chunk_rows: int = CHUNK_ROWS,
+               keep_rows: int = KEEP_ROWS) -> CycleRun:
+    """Run the set-points of ``stream`` through the drives, the limit checks and the measures.
+
+    Parameters
+    ----------
+    stream : SetpointStream
+    drives : DriveStream
+    checker : LimitChecker
+    programmed_feed : callable
+        ``(s_mm (n,) sorted) -> programmed feed (n,) mm/s`` (for the time shares below 50/90 %).
+    feedforward : callable, optional
+        ``(s_mm (n,) sorted) -> bool (n,)``: FFWON per row, for drives that switch.
+    on_chunk : callable, optional
+        Called with every chunk's set-points and actual positions (n, 3) mm, in order (the trace).
+    chunk_rows, keep_rows : int
+        Rows per chunk; at most about this many rows kept.
+    """
+    stream.chunk = int(chunk_rows)
+    n = stream.n_rows
+    stride = max(1, -(-n // keep_rows))
+    kept_traj, kept_err, kept_contour = [], [], []
+    sum_sq, max_contour = 0.0, 0.0
+    max_err = np.zeros(3)
+    moving = below50 = below90 = 0
+    last = None
+    for chunk in stream:
+        rows = chunk.rows
+        mask = feedforward(rows.s_mm) if feedforward is not None else None
+        error = drives.following_error(rows.pos_mm, mask)
+        checker.update(chunk)
+        contour = contour_error_first_order(chunk, error)
+        sum_sq += float(np.dot(contour, contour))
+        max_contour = max(max_contour, float(contour.max()))
+        np.maximum(max_err, np.abs(error).max(axis=0), out=max_err)
+        prog = programmed_feed(rows.s_mm)
+        move = rows.feed_mm_s > 0
+        ratio = np.where(prog > 0, rows.feed_mm_s / np.where(prog > 0, prog, 1.0), 1.0)
+        moving += int(move.sum())
+        below50 += int(np.count_nonzero(move & (ratio < 0.5)))
+        below90 += int(np.count_nonzero(move & (ratio < 0.9)))
+        if on_chunk is not None:
+            on_chunk(rows, rows.pos_mm - error)
+        lo = chunk.start
+        pick = np.arange((-lo) % stride, rows.t_s.size, stride)
+        if stride > 1 and lo + rows.t_s.size == n and (pick.size == 0 or pick[-1] != rows.t_s.size - 1):
+            pick = np.append(pick, rows.t_s.size - 1)  # the last row (at rest at the end) is kept
+        names = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
+        kept_traj.append(rows if stride == 1 else
+                         Trajectory(rows.cycle_s, *(getattr(rows, k)[pick] for k in names)))
+        kept_err.append(error if stride == 1 else error[pick])
+        kept_contour.append(contour if stride == 1 else contour[pick])
+        last = rows
+    traj = concatenate(kept_traj)
+    error = np.concatenate(kept_err)
+    cmd = traj.pos_mm
+    actual = cmd - error
+    n_moving = max(moving, 1)
+    return CycleRun(
+        n_rows=n, cycle_time_s=float(last.t_s[-1]), stride=stride, trajectory=traj,
+        response=AxisResponse(actual, error), contour_first_order_mm=np.concatenate(kept_contour),
+        max_contour_mm=max_contour, rms_contour_mm=float(np.sqrt(sum_sq / n)), max_following_per_axis_mm=max_err,
+        time_share_below_50pct=below50 / n_moving, time_share_below_90pct=below90 / n_moving,
+        violations=checker.result(),
+    )
