@@ -295,8 +295,8 @@ def simulate_drives(
     dt = _sample_period(np.asarray(t_s, dtype=float))
     masks = _feedforward_masks(feedforward, drives, n)
     modes = [_pattern(drive, mask) for drive, mask in zip(drives, masks, strict=True)]
-    stream = DriveStream(drives, dt, modes)
-    error = stream.following_error(cmd, masks[0] if len(set(map(id, masks))) == 1 else np.column_stack(masks))
+    # per-axis masks differ only for each drive's own (constant) default, which its mode holds
+    error = DriveStream(drives, dt, modes).following_error(cmd, masks[0])
     actual = cmd - error
     for arr in (actual, error):  # fresh arrays: freeze in place instead of copying
         arr.setflags(write=False)
@@ -321,25 +321,24 @@ class DriveStream:
 
     def __init__(self, drives: Drives, dt: float, modes) -> None:
         self.dt = float(dt)
-        filters: dict[tuple[DriveParams, str], _Filters] = {}  # equal drives share them
-        self.axes: list[_AxisState] = []
-        for drive, mode in zip(drives, modes, strict=True):
-            key = (drive, mode)
-            if key not in filters:
-                filters[key] = _discretise(drive, self.dt, mode)
-            self.axes.append(_AxisState(filters[key], self.dt))
+        groups: dict[tuple[DriveParams, str], list[int]] = {}  # equal drives are filtered together
+        for i, (drive, mode) in enumerate(zip(drives, modes, strict=True)):
+            groups.setdefault((drive, mode), []).append(i)
+        self.groups = [(cols, _AxisState(_discretise(drive, self.dt, mode), self.dt, len(cols)))
+                       for (drive, mode), cols in groups.items()]
 
     def following_error(self, cmd_mm: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Following error of the next chunk of set-points, (n, 3) mm.
 
-        ``cmd_mm`` : (n, 3) commanded positions, mm; ``mask`` : (n,) or (n, 3) bool, feedforward
-        on the interval from each sample to the next (only read for ``"switching"`` axes).
+        ``cmd_mm`` : (n, 3) commanded positions, mm; ``mask`` : (n,) bool, feedforward on the
+        interval from each sample to the next (only read for ``"switching"`` axes).
         """
         cmd = np.asarray(cmd_mm, dtype=float)
+        if len(self.groups) == 1:
+            return self.groups[0][1].error(cmd, mask)
         error = np.empty_like(cmd)
-        for i, axis in enumerate(self.axes):
-            m = None if mask is None else (mask if mask.ndim == 1 else mask[:, i])
-            error[:, i] = axis.error(np.ascontiguousarray(cmd[:, i]), m)
+        for cols, state in self.groups:
+            error[:, cols] = state.error(cmd[:, cols], mask)
         return error
 
 
@@ -396,73 +395,94 @@ def _discretise(drive: DriveParams, dt: float, pattern: str) -> _Filters:
     if teq == 0.0:
         return _Filters(c, a, np.ravel(b_zoh), w_gain)
     b_exp = _exponential_hold(drive, dt, teq, a)
-    return _Filters(
+    filters = _Filters(
         c, a, np.ravel(b_zoh), w_gain, kv * b_exp, (teq / dt,), (1.0, -math.exp(-dt / teq))
     )
+    return _merged(filters, dt) if pattern == "on" else filters
+
+
+def _merged(f: _Filters, dt: float) -> _Filters:
+    """The superposition of ``f`` with the mask always on, as one filter of the increments.
+
+    With m ≡ 1 every part is linear and time-invariant in the increments x[k] − x[k−1]
+    (:class:`_AxisState`): w' = (w_gain/dt)·step, amplitude' = (amp_num/amp_den)·(1 − z⁻¹)·step,
+    so E = N/D·step with N = C·P − (w_gain/dt)·B_zoh'·P − B_exp'·amp_num·(1 − z⁻¹) and
+    D = A·P, P = amp_den (B' = the numerator without its leading 0).  One recursive pass
+    instead of five; the same numbers up to rounding (tested against the superposition).
+    """
+    den = np.asarray(f.amp_den, dtype=float)
+    parts = [np.convolve(f.c, den), -(f.w_gain / dt) * np.convolve(f.b_zoh[1:], den)]
+    if f.b_exp is not None:
+        parts.append(-np.convolve(f.b_exp[1:], np.convolve(f.amp_num, [1.0, -1.0])))
+    num = np.zeros(max(len(p) for p in parts))
+    for p in parts:
+        num[: len(p)] += p
+    return _Filters(num, np.convolve(f.a, den))
 
 
 class _AxisState:
-    """One axis: its filters and their states between chunks (module docstring).
+    """Axes with the same filters (columns): the filters and their states between chunks.
 
     The error filter 1 − H, which has a zero at s = 0 (integral action: no error at
     standstill), factors after FOH discretisation as (1 − z⁻¹)·C(z)/A(z): the set-point
     increments are filtered with C/A, so the error never drifts with the absolute position.
-    Where feedforward is not folded into H (it switches, or T_eq > 0), the parts the mask
-    adds (ZOH of w, exponential hold of g) have the same poles and are superposed before
-    the one recursive pass.  The ZOH and exponential-hold numerators start with 0, so
-    their inputs are taken one sample late (w'[k] = w[k−1], which needs only the increments
-    up to k): the whole chain is causal and streams with the lfilter states.
+    Where feedforward switches, the parts the mask adds (ZOH of w, exponential hold of g)
+    have the same poles and are superposed before the one recursive pass.  The ZOH and
+    exponential-hold numerators start with 0, so their inputs are taken one sample late
+    (w'[k] = w[k−1], which needs only the increments up to k): the whole chain is causal
+    and streams with the lfilter states.
     """
 
-    def __init__(self, filters: _Filters, dt: float) -> None:
+    def __init__(self, filters: _Filters, dt: float, columns: int) -> None:
         f = self.f = filters
         self.dt = dt
-        self.first: float | None = None  # the first command (the deviation's origin)
-        self.last_mm = 0.0  # last deviation
-        self.last_step_mm = 0.0
+
+        def state(taps: int) -> np.ndarray:
+            return np.zeros((max(taps - 1, 0), columns))
+
+        self.first: np.ndarray | None = None  # the first command (the deviation's origin)
+        self.last_mm = np.zeros(columns)  # last deviation
+        self.last_step_mm = np.zeros(columns)
         self.last_mask = False
-        self.zi_main = np.zeros(max(len(f.a), len(f.c)) - 1)
+        self.zi_main = state(max(len(f.a), len(f.c)))
         if f.b_zoh is not None:
             assert f.b_zoh[0] == 0.0 and (f.b_exp is None or f.b_exp[0] == 0.0)
-            self.zi_c = np.zeros(len(f.c) - 1)
-            self.zi_zoh = np.zeros(len(f.b_zoh) - 2)
-            self.zi_den = np.zeros(len(f.a) - 1)
+            self.zi_c, self.zi_zoh, self.zi_den = state(len(f.c)), state(len(f.b_zoh) - 1), state(len(f.a))
             if f.b_exp is not None:
-                self.zi_amp = np.zeros(1)
-                self.zi_exp = np.zeros(len(f.b_exp) - 2)
+                self.zi_amp, self.zi_exp = state(2), state(len(f.b_exp) - 1)
 
     def error(self, cmd_mm: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+        """Following errors (n, m) mm of the commands ``cmd_mm`` (n, m); ``mask`` (n,) bool."""
         f = self.f
         if self.first is None:
-            self.first = float(cmd_mm[0]) if cmd_mm.size else 0.0
-            self.last_mm = 0.0
+            self.first = cmd_mm[0].copy() if len(cmd_mm) else np.zeros(cmd_mm.shape[1])
         deviation = cmd_mm - self.first
-        step_mm = np.diff(deviation, prepend=self.last_mm)  # x[k] − x[k−1], at rest before k = 0
-        if deviation.size:
-            self.last_mm = float(deviation[-1])
+        step_mm = np.diff(deviation, axis=0, prepend=self.last_mm[None, :])  # x[k] − x[k−1], at rest before 0
+        if len(deviation):
+            self.last_mm = deviation[-1].copy()
         if f.b_zoh is None:
-            out, self.zi_main = signal.lfilter(f.c, f.a, step_mm, zi=self.zi_main)
+            out, self.zi_main = signal.lfilter(f.c, f.a, step_mm, axis=0, zi=self.zi_main)
             return out
-        m = np.ones(step_mm.size, bool) if mask is None else np.asarray(mask, dtype=bool)
-        mask_prev = np.empty_like(m)  # m[k−1]: the interval that ends at sample k
-        mask_prev[0] = self.last_mask
-        mask_prev[1:] = m[:-1]
+        m = np.ones(len(step_mm), bool) if mask is None else np.asarray(mask, dtype=bool)
+        mask_prev = np.empty((len(m), 1))  # m[k−1]: the interval that ends at sample k
+        mask_prev[:1, 0] = self.last_mask
+        mask_prev[1:, 0] = m[:-1]
         if m.size:
             self.last_mask = bool(m[-1])
         numerator_mm, self.zi_c = _fir(f.c, step_mm, self.zi_c)
-        w_mm_s = step_mm * (f.w_gain / self.dt) * mask_prev
-        part, self.zi_zoh = _fir(f.b_zoh[1:], w_mm_s, self.zi_zoh)
+        part, self.zi_zoh = _fir(f.b_zoh[1:], step_mm * (f.w_gain / self.dt) * mask_prev, self.zi_zoh)
         numerator_mm -= part
         if f.b_exp is not None:
             # slope changes dt·(s_k−1 − s_k−2) = step[k] − step[k−1] (step[−1] = 0 at rest)
-            slope_change_mm = np.diff(step_mm, prepend=self.last_step_mm)
-            amplitude_mm, self.zi_amp = signal.lfilter(f.amp_num, f.amp_den, slope_change_mm, zi=self.zi_amp)
+            slope_change_mm = np.diff(step_mm, axis=0, prepend=self.last_step_mm[None, :])
+            amplitude_mm, self.zi_amp = signal.lfilter(f.amp_num, f.amp_den, slope_change_mm, axis=0,
+                                                       zi=self.zi_amp)
             amplitude_mm *= mask_prev  # g_k−1 / Kv = m_k−1·c_k−1
             part, self.zi_exp = _fir(f.b_exp[1:], amplitude_mm, self.zi_exp)
             numerator_mm -= part
-        if step_mm.size:
-            self.last_step_mm = float(step_mm[-1])
-        out, self.zi_den = signal.lfilter([1.0], f.a, numerator_mm, zi=self.zi_den)
+        if len(step_mm):
+            self.last_step_mm = step_mm[-1].copy()
+        out, self.zi_den = signal.lfilter([1.0], f.a, numerator_mm, axis=0, zi=self.zi_den)
         return out
 
 
@@ -514,10 +534,11 @@ def _exponential_hold(drive: DriveParams, dt: float, tau: float, a: np.ndarray) 
 
 
 def _fir(taps: np.ndarray, x: np.ndarray, zi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Causal FIR y[k] = Σ_i taps[i]·x[k−i] continuing from the state ``zi``: (y, new state)."""
+    """Causal FIR y[k] = Σ_i taps[i]·x[k−i] along axis 0, continuing from the state ``zi``:
+    (y, new state)."""
     if len(taps) == 1:
         return taps[0] * x, zi
-    return signal.lfilter(taps, [1.0], x, zi=zi)
+    return signal.lfilter(taps, [1.0], x, axis=0, zi=zi)
 
 
 def _check_shapes(t_s: np.ndarray, cmd: np.ndarray) -> int:

@@ -131,3 +131,12 @@ def test_simulate_hands_every_cycle_to_on_chunk():
     np.testing.assert_array_equal(concatenate(rows).pos_mm, r.trajectory.pos_mm)
     np.testing.assert_array_equal(np.concatenate(actual), r.response.actual_mm)
     assert r.metrics["dwell_time_s"] == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize("teq", [0.002, 0.0005, 0.01])
+def test_merged_feedforward_filter_equals_the_superposition_with_the_mask_always_on(teq):
+    drives = load_machine("kx10", [f"drives.{a}.equivalent_speed_loop_time_s={teq}" for a in "xyz"]).drives
+    cmd = wiggle(6000, seed=11)
+    on = DriveStream(drives, T, ["on"] * 3).following_error(cmd)
+    superposed = DriveStream(drives, T, ["switching"] * 3).following_error(cmd, np.ones(len(cmd), bool))
+    np.testing.assert_allclose(on, superposed, rtol=0, atol=1e-11 * np.abs(superposed).max())
