@@ -141,51 +141,54 @@ def resolve_arc(block: Block, tol_mm: float) -> ArcGeometry:
 def _arc_length(g: ArcGeometry) -> float:
     if g.dr_mm == 0.0:
         return math.hypot(g.r0_mm * g.sweep_rad, g.dn_mm)
+    # spiral_s_of_u at u = 1, in floats
+    phi, r0, r1 = g.sweep_rad, g.r0_mm, g.r0_mm + g.dr_mm
     c = g.dr_mm * g.dr_mm + g.dn_mm * g.dn_mm
-    x0, x1 = g.sweep_rad * g.r0_mm, g.sweep_rad * (g.r0_mm + g.dr_mm)
-    s0, s1 = math.sqrt(c + x0 * x0), math.sqrt(c + x1 * x1)
-    xs, den = x0 + x1, x1 * s0 + x0 * s1
-    ratio = xs / den if den != 0.0 else 1.0 / math.sqrt(c)
-    z = g.sweep_rad * g.dr_mm * ratio
+    s0, s1 = math.sqrt(c + (phi * r0) ** 2), math.sqrt(c + (phi * r1) ** 2)
+    ratio = (r0 + r1) / (r1 * s0 + r0 * s1)
+    z = phi * g.dr_mm * ratio
     asinh_z_over_z = math.asinh(z) / z if z != 0.0 else 1.0
-    return 0.5 * (0.5 * (s0 + s1) + 0.5 * xs * xs / (s0 + s1) + c * ratio * asinh_z_over_z)
+    xs, ss = phi * (r0 + r1), s0 + s1
+    return 0.5 * (0.5 * ss + 0.5 * (xs * xs) / ss + c * ratio * asinh_z_over_z)
 
 
-def spiral_s_of_u(u, x0, s0, phi, dr, r0, c):
-    """Arc length ∫_0^u σ of the spiral ρ = r0 + dr·u, θ = φ·u (+ helix), and σ(u).
+def spiral_s_of_u(u, s0, phi, dr, r0, c):
+    """Arc length ∫_0^u σ of the spiral ρ = r0 + dr·u, θ = θ0 + φ·u (+ helix), and σ(u).
 
     The speed is σ = sqrt(c + x²) with x = φ·ρ(u) and c = dr² + dn² > 0, so
     s(u) = (F(x(u)) − F(x0)) / (φ·dr) with F(x) = (x·sqrt(c + x²) + c·asinh(x/√c)) / 2.
     That difference cancels catastrophically as dr → 0; it is evaluated here in the
-    rewritten form (x, x0 of one sign, since ρ ≥ 0 on the arc, so every term is ≥ 0)
+    rewritten form (x0 = φ·r0, S = σ(u), S0 = σ(0), Δx = φ·dr·u)
 
         x·S − x0·S0 = Δx·((S + S0)/2 + (x + x0)² / (2(S + S0))),
-        asinh(x/√c) − asinh(x0/√c) = asinh(z),   z = Δx·(x + x0) / (x·S0 + x0·S),
+        asinh(x/√c) − asinh(x0/√c) = asinh(z),   z = Δx·(ρ + r0) / (ρ·S0 + r0·S),
 
-    with Δx = φ·dr·u, S = σ(u), S0 = σ(0), and asinh(z)/z → 1 for z → 0: a few ulps of
-    relative error for any dr (no subtraction of nearly equal numbers anywhere).
+    (the second from asinh a − asinh b = asinh(a·sqrt(1 + b²) − b·sqrt(1 + a²))), with
+    asinh(z)/z → 1 for z → 0.  ρ, r0 ≥ 0 on the arc, so every term is ≥ 0: a few ulps of
+    relative error for any dr, no subtraction of nearly equal numbers anywhere.
 
     Parameters
     ----------
     u : array
         Sweep fractions.
-    x0, s0, phi, dr, r0, c : arrays or floats
-        φ·r0, σ(0), φ, dr, r0 and dr² + dn² of each point's arc (broadcast with u).
+    s0, phi, dr, r0, c : arrays or floats
+        σ(0), φ, dr, r0 and dr² + dn² of each point's arc (broadcast with u).
 
     Returns
     -------
     (s, sigma) : arrays
         Arc length from the start (mm) and the speed ds/du (mm) at u.
     """
-    x = phi * (r0 + dr * u)
+    rho = r0 + dr * u
+    x = phi * rho
     sigma = np.sqrt(c + x * x)
-    xs = x + x0
+    rsum = rho + r0
+    ratio = rsum / (rho * s0 + r0 * sigma)  # > 0: ρ, r0 ≥ 0, σ, σ0 > 0 (c > 0)
+    z = (phi * dr * u) * ratio
+    zero = z == 0.0
+    g = np.arcsinh(z) / (z + zero) + zero  # asinh(z)/z, 1 at z = 0
     ss = sigma + s0
-    den = x * s0 + x0 * sigma
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(den != 0.0, xs / den, 1.0 / np.sqrt(c))  # den = 0 only for a radial move
-        z = (phi * dr * u) * ratio
-        g = np.where(z != 0.0, np.arcsinh(z) / z, 1.0)
+    xs = phi * rsum
     s = (0.5 * u) * (0.5 * ss + 0.5 * (xs * xs) / ss + c * ratio * g)
     return s, sigma
 
@@ -208,6 +211,10 @@ class LineFamily:
     def evaluate(self, idx: np.ndarray, s_mm: np.ndarray, order: int) -> list[np.ndarray]:
         """[pos, T, K, Q][:order + 1] at local arc length ``s_mm`` of lines ``idx``."""
         t = self.direction[idx]
+        if order == 0:
+            t *= s_mm[:, None]
+            t += self.start_mm[idx]
+            return [t]
         out = [self.start_mm[idx] + s_mm[:, None] * t]
         if order >= 1:
             out.append(t.copy())
@@ -229,28 +236,45 @@ class ArcFamily:
         self.n0, self.dn = col("n0_mm"), col("dn_mm")
         self.length_mm = col("length_mm")
         self.spiral = self.dr != 0.0
-        # spiral arc length (spiral_s_of_u): c = dr² + dn², x0 = φ·r0, σ(0) and σ(1)
+        # spiral arc length (spiral_s_of_u): c = dr² + dn², σ(0) and σ(1)
         self._c = self.dr**2 + self.dn**2
-        self._x0 = self.sweep * self.r0
-        self._sigma0 = np.sqrt(self._c + self._x0**2)
+        self._sigma0 = np.sqrt(self._c + (self.sweep * self.r0) ** 2)
         self._sigma1 = np.sqrt(self._c + (self.sweep * (self.r0 + self.dr)) ** 2)
+        # The speed is nearly linear in u: |σ''| ≤ (φ·dr)²·c / σ_min³, so the start
+        # s ≈ σ0·u + (σ1 − σ0)·u²/2 is off by e0 ≤ max|σ''|/8, and one Newton step (|σ'| ≤ |φ·dr|)
+        # leaves e1 ≤ σ_max·|φ·dr|·e0² / (2·σ_min³).  Arcs where e1 is not below 1e-16·L
+        # (none of stellabee1's) go on iterating; the others stop after that one step.
+        rho = np.minimum(self.r0, self.r0 + self.dr), np.maximum(self.r0, self.r0 + self.dr)
+        sig_min, sig_max = (np.sqrt(self._c + (self.sweep * r) ** 2) for r in rho)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            e0 = (self.sweep * self.dr) ** 2 * self._c / sig_min**3 / 8.0
+            e1 = sig_max * np.abs(self.sweep * self.dr) * e0**2 / (2.0 * sig_min**3)
+        self._iterate = self.spiral & ~(e1 <= 1e-16 * self.length_mm)
+        self._n_spiral, self._n_iterate = int(self.spiral.sum()), int(self._iterate.sum())
+        planes = np.unique(self.axes, axis=0)
+        self._plane = tuple(int(k) for k in planes[0]) if len(planes) == 1 else None  # shared axes
         freeze(self.axes, self.ca, self.cb, self.theta0, self.sweep, self.r0, self.dr, self.n0,
-               self.dn, self.length_mm, self.spiral, self._c, self._x0, self._sigma0, self._sigma1)
+               self.dn, self.length_mm, self.spiral, self._c, self._sigma0, self._sigma1, self._iterate)
 
     def _speed(self, idx: np.ndarray, u: np.ndarray) -> np.ndarray:
         rho = self.r0[idx] + self.dr[idx] * u
         return np.sqrt(self.dr[idx] ** 2 + (rho * self.sweep[idx]) ** 2 + self.dn[idx] ** 2)
 
     def _spiral_columns(self, idx: np.ndarray):
-        return (self._x0[idx], self._sigma0[idx], self.sweep[idx], self.dr[idx], self.r0[idx],
-                self._c[idx])
+        return self._sigma0[idx], self.sweep[idx], self.dr[idx], self.r0[idx], self._c[idx]
+
+    def _select(self, flags: np.ndarray, count: int, idx: np.ndarray):
+        """Rows of ``idx`` whose arc has ``flags`` (``count`` arcs of the family have it)."""
+        if count == len(flags):
+            return slice(None)
+        return np.flatnonzero(flags[idx]) if count else None
 
     def s_of_u(self, idx: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Arc length from the start of arcs ``idx`` to sweep fraction ``u``, mm (closed form)."""
         u = np.asarray(u, dtype=float)
         s = self.length_mm[idx] * u
-        sp = np.flatnonzero(self.spiral[idx])
-        if sp.size:
+        sp = self._select(self.spiral, self._n_spiral, idx)
+        if sp is not None:
             s[sp] = spiral_s_of_u(u[sp], *self._spiral_columns(idx[sp]))[0]
         return s
 
@@ -262,29 +286,55 @@ class ArcFamily:
     def u_of_s(self, idx: np.ndarray, s_mm: np.ndarray) -> np.ndarray:
         """Sweep fraction at local arc length ``s_mm`` (exact for circles, Newton for spirals).
 
-        Spirals start from the inverse of s ≈ σ0·u + (σ1 − σ0)·u²/2 (the speed is nearly
-        linear in u: the error is O((dr/r)²)) and take Newton steps on the closed-form s(u)
-        until |s(u) − s| ≤ 1e-13·L + 1e-12 mm, and one more (usually two in all).
+        Spirals start from the inverse of s ≈ σ0·u + (σ1 − σ0)·u²/2 and take one Newton step
+        on the closed-form s(u), which is exact to rounding when dr ≪ r (see ``__init__``);
+        other spirals iterate until |s(u) − s| ≤ 1e-13·L + 1e-12 mm, and take one more step.
         """
         length = self.length_mm[idx]
-        u = np.clip(s_mm / length, 0.0, 1.0)
-        sp = np.flatnonzero(self.spiral[idx])
-        if sp.size:
-            ii, target = idx[sp], s_mm[sp]
-            cols = self._spiral_columns(ii)
-            sig0, sig1 = cols[1], self._sigma1[ii]
-            disc = np.maximum(sig0 * sig0 + 2.0 * (sig1 - sig0) * target, 0.0)
-            uu = np.clip(2.0 * target / (sig0 + np.sqrt(disc)), 0.0, 1.0)
-            tol = 1e-13 * length[sp] + 1e-12
-            for _ in range(20):
-                s, sigma = spiral_s_of_u(uu, *cols)
-                f = s - target
-                done = np.all(np.abs(f) <= tol)
-                uu = np.clip(uu - f / sigma, 0.0, 1.0)  # the last step too: u to rounding
-                if done:
-                    break
-            u[sp] = np.where(target >= length[sp], 1.0, uu)  # the end point exactly
+        u = s_mm / length
+        np.minimum(np.maximum(u, 0.0, out=u), 1.0, out=u)
+        sp = self._select(self.spiral, self._n_spiral, idx)
+        if sp is None:
+            return u
+        ii, target = idx[sp], s_mm[sp]
+        cols = self._spiral_columns(ii)
+        sig0 = cols[0]
+        disc = sig0 * sig0 + 2.0 * (self._sigma1[ii] - sig0) * target
+        uu = 2.0 * target / (sig0 + np.sqrt(np.maximum(disc, 0.0, out=disc)))
+        s, sigma = spiral_s_of_u(np.minimum(np.maximum(uu, 0.0, out=uu), 1.0, out=uu), *cols)
+        uu -= (s - target) / sigma
+        np.minimum(np.maximum(uu, 0.0, out=uu), 1.0, out=uu)
+        if self._n_iterate:
+            it = slice(None) if self._n_iterate == len(self.spiral) else np.flatnonzero(self._iterate[ii])
+            if isinstance(it, slice) or it.size:
+                uu[it] = self._newton(ii[it], target[it], uu[it], length[sp][it])
+        uu[target >= length[sp]] = 1.0  # the end point exactly
+        u[sp] = uu
         return u
+
+    def _newton(self, ii, target, uu, length):
+        cols = self._spiral_columns(ii)
+        tol = 1e-13 * length + 1e-12
+        for _ in range(30):
+            s, sigma = spiral_s_of_u(uu, *cols)
+            f = s - target
+            done = np.all(np.abs(f) <= tol)
+            uu = uu - f / sigma  # the last step too: u to rounding
+            np.minimum(np.maximum(uu, 0.0, out=uu), 1.0, out=uu)
+            if done:
+                break
+        return uu
+
+    def _place(self, idx: np.ndarray, va, vb, vn) -> np.ndarray:
+        """(N, 3) vectors from their (first, second, normal) plane components."""
+        v = np.empty((len(idx), 3))
+        if self._plane is not None:  # one plane for all arcs: column writes
+            a, b, n = self._plane
+            v[:, a], v[:, b], v[:, n] = va, vb, vn
+        else:
+            rows, ax = np.arange(len(idx)), self.axes[idx]
+            v[rows, ax[:, 0]], v[rows, ax[:, 1]], v[rows, ax[:, 2]] = va, vb, vn
+        return v
 
     def derivatives(self, idx: np.ndarray, u: np.ndarray, order: int) -> list[np.ndarray]:
         """[r, r1, r2, r3][:order + 1] with respect to the sweep fraction u, each (N, 3)."""
@@ -292,30 +342,18 @@ class ArcFamily:
         rho = self.r0[idx] + dr * u
         theta = self.theta0[idx] + phi * u
         c, s = np.cos(theta), np.sin(theta)
+        out = [self._place(idx, rho * c + self.ca[idx], rho * s + self.cb[idx], self.n0[idx] + self.dn[idx] * u)]
         # in-plane vectors as (first, second) coefficients of e = (c, s) and e_perp = (-s, c)
-        terms = [(rho, np.zeros_like(rho)), (dr, rho * phi), (-rho * phi**2, 2 * dr * phi),
-                 (-3 * dr * phi**2, -rho * phi**3)]
-        rows = np.arange(len(idx))
-        a, b, n = self.axes[idx, 0], self.axes[idx, 1], self.axes[idx, 2]
-        out = []
-        for k in range(order + 1):
-            along_e, along_perp = terms[k]
-            v = np.zeros((len(idx), 3))
-            v[rows, a] = along_e * c - along_perp * s
-            v[rows, b] = along_e * s + along_perp * c
-            if k == 0:
-                v[rows, a] += self.ca[idx]
-                v[rows, b] += self.cb[idx]
-                v[rows, n] = self.n0[idx] + self.dn[idx] * u
-            elif k == 1:
-                v[rows, n] = self.dn[idx]
-            out.append(v)
+        for k in range(1, order + 1):
+            along_e, along_perp = [(dr, rho * phi), (-rho * phi**2, 2 * dr * phi),
+                                   (-3 * dr * phi**2, -rho * phi**3)][k - 1]
+            vn = self.dn[idx] if k == 1 else 0.0
+            out.append(self._place(idx, along_e * c - along_perp * s, along_e * s + along_perp * c, vn))
         return out
 
     def evaluate(self, idx: np.ndarray, s_mm: np.ndarray, order: int) -> list[np.ndarray]:
         """[pos, T, K, Q][:order + 1] at local arc length ``s_mm`` of arcs ``idx``."""
-        u = self.u_of_s(idx, s_mm)
-        d = self.derivatives(idx, u, max(order, 1))
+        d = self.derivatives(idx, self.u_of_s(idx, s_mm), order)
         return [d[0]] + s_derivatives(d, order)
 
     def extreme_points(self) -> np.ndarray:

@@ -192,6 +192,7 @@ def test_spiral_arc_length_closed_form_matches_adaptive_quadrature(seed):
     path = _random_spirals(seed, 30)
     arcs = path.geometry.arcs
     assert arcs.spiral.sum() >= 27 and np.abs(arcs.dn).max() > 1 and np.abs(arcs.dr / arcs.r0).min() < 1e-9
+    assert 0 < arcs._iterate.sum() < arcs.spiral.sum()  # both u(s) branches: one Newton step or more
     rng = np.random.default_rng(seed + 10)
     for i in np.flatnonzero(arcs.spiral):
         u = np.r_[rng.random(4), 1e-9, 0.5, 1.0]
@@ -204,6 +205,8 @@ def test_spiral_arc_length_closed_form_matches_adaptive_quadrature(seed):
         uu = arcs.u_of_s(np.full(len(s), i), s)
         assert uu[0] == 0.0 and uu[-1] == pytest.approx(1.0, abs=1e-14)
         np.testing.assert_allclose(arcs.s_of_u(np.full(len(s), i), uu), s, rtol=0, atol=1e-12 + 1e-13 * s[-1])
+        if not arcs._iterate[i]:  # the single Newton step is exact to rounding
+            np.testing.assert_allclose(arcs.s_of_u(np.full(len(s), i), uu), s, rtol=0, atol=4e-15 * s[-1])
         assert abs(_quad_s(arcs, i, uu[7]) - s[7]) <= 1e-12 + 1e-12 * s[-1]
 
 
