@@ -71,18 +71,21 @@ class CycleRun:
     violations: tuple[LimitViolation, ...]
 
 
-def contour_error_first_order(chunk: SetpointChunk, error_mm: np.ndarray) -> np.ndarray:
+def contour_error_first_order(velocity_mm_s: np.ndarray, error_mm: np.ndarray) -> np.ndarray:
     """Distance of the actual position from the commanded path, to first order, mm (n,).
 
     The part of (actual − commanded) = −error normal to the path direction, which is the
     direction of the commanded axis velocity (exact for the contour error of a straight path,
     and to first order in error/radius on curves).  At rest the whole deviation counts.
+    ``velocity_mm_s`` and ``error_mm`` are axis-major, (3, n).  With u = v/|v|:
+    |e − (e·u)·u|² = |e|² − (e·u)².
     """
-    v = chunk.derivative(1)
-    speed2 = np.einsum("ij,ij->i", v, v)
-    along = np.divide(np.einsum("ij,ij->i", error_mm, v), speed2, out=np.zeros_like(speed2), where=speed2 > 1e-18)
-    normal = error_mm - along[:, None] * v
-    return np.sqrt(np.einsum("ij,ij->i", normal, normal))
+    v, e = velocity_mm_s, error_mm
+    speed2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    dot = e[0] * v[0] + e[1] * v[1] + e[2] * v[2]
+    along2 = np.divide(dot * dot, speed2, out=np.zeros_like(speed2), where=speed2 > 1e-18)
+    total2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+    return np.sqrt(np.maximum(total2 - along2, 0.0))
 
 
 def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecker,
@@ -117,18 +120,23 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
     for chunk in stream:
         rows = chunk.rows
         mask = feedforward(rows.s_mm) if feedforward is not None else None
-        error = drives.following_error(rows.pos_mm, mask)
-        checker.update(chunk)
-        contour = contour_error_first_order(chunk, error)
+        cmd_t = np.ascontiguousarray(rows.pos_mm.T)
+        error_t = drives.following_error_t(cmd_t, mask)
+        derivatives = chunk.derivatives_t()
+        checker.update(chunk, derivatives)
+        contour = contour_error_first_order(derivatives[0], error_t)
         sum_sq += float(np.dot(contour, contour))
         max_contour = max(max_contour, float(contour.max()))
-        np.maximum(max_err, np.abs(error).max(axis=0), out=max_err)
+        for i in range(3):
+            max_err[i] = max(max_err[i], float(error_t[i].max()), -float(error_t[i].min()))
+        error = error_t.T
         prog = programmed_feed(rows.s_mm)
-        move = rows.feed_mm_s > 0
-        ratio = np.where(prog > 0, rows.feed_mm_s / np.where(prog > 0, prog, 1.0), 1.0)
-        moving += int(move.sum())
-        below50 += int(np.count_nonzero(move & (ratio < 0.5)))
-        below90 += int(np.count_nonzero(move & (ratio < 0.9)))
+        feed = rows.feed_mm_s
+        move = feed > 0
+        moving += int(np.count_nonzero(move))
+        # feed / prog < x for prog > 0 (prog ≤ 0 counts as at the feed)
+        below50 += int(np.count_nonzero(move & (feed < 0.5 * prog)))
+        below90 += int(np.count_nonzero(move & (feed < 0.9 * prog)))
         if on_chunk is not None:
             on_chunk(rows, rows.pos_mm - error)
         lo = chunk.start
@@ -138,7 +146,7 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
         names = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
         kept_traj.append(rows if stride == 1 else
                          Trajectory(rows.cycle_s, *(getattr(rows, k)[pick] for k in names)))
-        kept_err.append(error if stride == 1 else error[pick])
+        kept_err.append(error.copy() if stride == 1 else error[pick])
         kept_contour.append(contour if stride == 1 else contour[pick])
         last = rows
     traj = concatenate(kept_traj)

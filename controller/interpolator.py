@@ -170,6 +170,22 @@ class SetpointChunk:
         x = np.concatenate([self.before_mm[3 - order:], self.rows.pos_mm])
         return np.diff(x, n=order, axis=0) / self.rows.cycle_s**order
 
+    def derivatives_t(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Velocity, acceleration and jerk of :meth:`derivative` from one pass, axis-major:
+        each (3, n) (contiguous rows: numpy's loops run along them, several times faster)."""
+        t = self.rows.cycle_s
+        x = np.empty((3, self.rows.pos_mm.shape[0] + 3))
+        x[:, :3] = self.before_mm.T
+        x[:, 3:] = self.rows.pos_mm.T
+        d1 = np.diff(x, axis=1)
+        d2 = np.diff(d1, axis=1)
+        d3 = np.diff(d2, axis=1)
+        d1, d2 = d1[:, 2:], d2[:, 1:]
+        d1 *= 1.0 / t
+        d2 *= 1.0 / (t * t)
+        d3 *= 1.0 / (t * t * t)
+        return d1, d2, d3
+
 
 class SetpointStream:
     """The plan sampled every IPO cycle, chunk by chunk (bounded memory for any run length).

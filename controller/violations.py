@@ -87,8 +87,9 @@ class LimitChecker:
         self.recent[name] = index[index + reach > lo + s.size]
         return index
 
-    def update(self, chunk) -> None:
-        """Judge the rows of one SetpointChunk."""
+    def update(self, chunk, derivatives=None) -> None:
+        """Judge the rows of one SetpointChunk (``derivatives``: its ``derivatives_t()`` if the
+        caller has them already)."""
         rows = chunk.rows
         s, lo = rows.s_mm, chunk.start
         if s.size == 0:
@@ -100,13 +101,14 @@ class LimitChecker:
         skip_jerk = _windows(self._first_cycles("exempt", self.exempt, s, nxt, lo, self.JERK_WINDOW[1]), lo, hi,
                              *self.JERK_WINDOW)
         self.s_last = float(s[-1] if np.isnan(nxt) else nxt)
-        for order, quantity in enumerate(self.quantities, start=1):
-            values = np.abs(chunk.derivative(order))
+        values = chunk.derivatives_t() if derivatives is None else derivatives
+        for quantity, value in zip(self.quantities, values):
             for i in range(3):
                 limit = self.limits[quantity][i]
-                ratio = values[:, i] / limit
+                ratio = np.abs(value[i])
+                ratio *= 1.0 / limit
                 if quantity == "acceleration" and at_knee.any():
-                    ratio[at_knee] /= 1.0 + self.ovl_factor
+                    ratio[at_knee] *= 1.0 / (1.0 + self.ovl_factor)
                 if quantity == "jerk":
                     ratio[skip_jerk] = 0.0
                 k = int(np.argmax(ratio))

@@ -333,12 +333,15 @@ class DriveStream:
         ``cmd_mm`` : (n, 3) commanded positions, mm; ``mask`` : (n,) bool, feedforward on the
         interval from each sample to the next (only read for ``"switching"`` axes).
         """
-        cmd = np.asarray(cmd_mm, dtype=float)
+        return self.following_error_t(np.ascontiguousarray(np.asarray(cmd_mm, dtype=float).T), mask).T
+
+    def following_error_t(self, cmd_mm: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`following_error` axis-major: commands and errors (3, n) mm (faster)."""
         if len(self.groups) == 1:
-            return self.groups[0][1].error(cmd, mask)
-        error = np.empty_like(cmd)
+            return self.groups[0][1].error(cmd_mm, mask)
+        error = np.empty_like(cmd_mm)
         for cols, state in self.groups:
-            error[:, cols] = state.error(cmd[:, cols], mask)
+            error[cols] = state.error(cmd_mm[cols], mask)
         return error
 
 
@@ -438,7 +441,7 @@ class _AxisState:
         self.dt = dt
 
         def state(taps: int) -> np.ndarray:
-            return np.zeros((max(taps - 1, 0), columns))
+            return np.zeros((columns, max(taps - 1, 0)))
 
         self.first: np.ndarray | None = None  # the first command (the deviation's origin)
         self.last_mm = np.zeros(columns)  # last deviation
@@ -452,21 +455,23 @@ class _AxisState:
                 self.zi_amp, self.zi_exp = state(2), state(len(f.b_exp) - 1)
 
     def error(self, cmd_mm: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-        """Following errors (n, m) mm of the commands ``cmd_mm`` (n, m); ``mask`` (n,) bool."""
+        """Following errors (m, n) mm of the commands ``cmd_mm`` (m, n), one row per axis
+        (rows are contiguous: numpy's loops run along them); ``mask`` (n,) bool."""
         f = self.f
+        n = cmd_mm.shape[1]
         if self.first is None:
-            self.first = cmd_mm[0].copy() if len(cmd_mm) else np.zeros(cmd_mm.shape[1])
+            self.first = cmd_mm[:, :1].copy() if n else np.zeros((cmd_mm.shape[0], 1))
         deviation = cmd_mm - self.first
-        step_mm = np.diff(deviation, axis=0, prepend=self.last_mm[None, :])  # x[k] − x[k−1], at rest before 0
-        if len(deviation):
-            self.last_mm = deviation[-1].copy()
+        step_mm = np.diff(deviation, axis=1, prepend=self.last_mm[:, None])  # x[k] − x[k−1], at rest before 0
+        if n:
+            self.last_mm = deviation[:, -1].copy()
         if f.b_zoh is None:
-            out, self.zi_main = signal.lfilter(f.c, f.a, step_mm, axis=0, zi=self.zi_main)
+            out, self.zi_main = signal.lfilter(f.c, f.a, step_mm, zi=self.zi_main)
             return out
-        m = np.ones(len(step_mm), bool) if mask is None else np.asarray(mask, dtype=bool)
-        mask_prev = np.empty((len(m), 1))  # m[k−1]: the interval that ends at sample k
-        mask_prev[:1, 0] = self.last_mask
-        mask_prev[1:, 0] = m[:-1]
+        m = np.ones(n, bool) if mask is None else np.asarray(mask, dtype=bool)
+        mask_prev = np.empty(n)  # m[k−1]: the interval that ends at sample k
+        mask_prev[:1] = self.last_mask
+        mask_prev[1:] = m[:-1]
         if m.size:
             self.last_mask = bool(m[-1])
         numerator_mm, self.zi_c = _fir(f.c, step_mm, self.zi_c)
@@ -474,15 +479,14 @@ class _AxisState:
         numerator_mm -= part
         if f.b_exp is not None:
             # slope changes dt·(s_k−1 − s_k−2) = step[k] − step[k−1] (step[−1] = 0 at rest)
-            slope_change_mm = np.diff(step_mm, axis=0, prepend=self.last_step_mm[None, :])
-            amplitude_mm, self.zi_amp = signal.lfilter(f.amp_num, f.amp_den, slope_change_mm, axis=0,
-                                                       zi=self.zi_amp)
+            slope_change_mm = np.diff(step_mm, axis=1, prepend=self.last_step_mm[:, None])
+            amplitude_mm, self.zi_amp = signal.lfilter(f.amp_num, f.amp_den, slope_change_mm, zi=self.zi_amp)
             amplitude_mm *= mask_prev  # g_k−1 / Kv = m_k−1·c_k−1
             part, self.zi_exp = _fir(f.b_exp[1:], amplitude_mm, self.zi_exp)
             numerator_mm -= part
-        if len(step_mm):
-            self.last_step_mm = step_mm[-1].copy()
-        out, self.zi_den = signal.lfilter([1.0], f.a, numerator_mm, axis=0, zi=self.zi_den)
+        if n:
+            self.last_step_mm = step_mm[:, -1].copy()
+        out, self.zi_den = signal.lfilter([1.0], f.a, numerator_mm, zi=self.zi_den)
         return out
 
 
@@ -534,11 +538,11 @@ def _exponential_hold(drive: DriveParams, dt: float, tau: float, a: np.ndarray) 
 
 
 def _fir(taps: np.ndarray, x: np.ndarray, zi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Causal FIR y[k] = Σ_i taps[i]·x[k−i] along axis 0, continuing from the state ``zi``:
-    (y, new state)."""
+    """Causal FIR y[k] = Σ_i taps[i]·x[k−i] along the last axis, continuing from the state
+    ``zi``: (y, new state)."""
     if len(taps) == 1:
         return taps[0] * x, zi
-    return signal.lfilter(taps, [1.0], x, axis=0, zi=zi)
+    return signal.lfilter(taps, [1.0], x, zi=zi)
 
 
 def _check_shapes(t_s: np.ndarray, cmd: np.ndarray) -> int:
