@@ -318,22 +318,34 @@ def cam_points(program: NcProgram, path: Path) -> tuple[np.ndarray, np.ndarray]:
     """
     from controller.nc import Motion
 
-    points, lines = [np.asarray(path.start_mm, dtype=float)], [path.blocks[0].line if path.blocks else 0]
-    arc = (Motion.ARC_CW, Motion.ARC_CCW)
+    keep_blocks, arc_blocks = [], []
     for i, b in enumerate(program.blocks):
         if b.motion in (Motion.DWELL, Motion.STOP) or (b.spline is not None and not b.spline.has_point):
             continue
-        if b.motion in arc:
-            s0, s1 = float(path.block_s_mm[i]), float(path.block_end_s_mm[i])
-            n = max(2, int(np.ceil((s1 - s0) / reference_step_mm(path.length_mm))) + 1)
-            points.extend(path.evaluate(np.linspace(s0, s1, n)[1:], 0)[0])
-            lines.extend([b.line] * (n - 1))
-        else:
-            points.append(np.asarray(b.end_mm, dtype=float))
-            lines.append(b.line)
-    pts = np.vstack(points)
+        keep_blocks.append(i)
+        if b.motion in (Motion.ARC_CW, Motion.ARC_CCW):
+            arc_blocks.append(i)
+    step = reference_step_mm(path.length_mm)
+    # every kept block gives its end point; an arc gives points every `step` along it before that
+    blocks = np.asarray(keep_blocks, dtype=np.int64)
+    is_arc = np.isin(blocks, np.asarray(arc_blocks, dtype=np.int64))
+    s0 = np.asarray(path.block_s_mm, dtype=float)[blocks]
+    s1 = np.asarray(path.block_end_s_mm, dtype=float)[blocks]
+    count = np.where(is_arc, np.maximum(2, np.ceil((s1 - s0) / step).astype(np.int64) + 1) - 1, 1)
+    owner = np.repeat(np.arange(blocks.size), count)
+    k = np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count) + 1  # 1 … count per block
+    frac = k / np.repeat(count, count)
+    on_arc = is_arc[owner]
+    ends = np.array([program.blocks[i].end_mm for i in keep_blocks], dtype=float).reshape(-1, 3)
+    pts = ends[owner].copy()
+    if on_arc.any():
+        s = s0[owner[on_arc]] + frac[on_arc] * (s1 - s0)[owner[on_arc]]
+        pts[on_arc] = path.evaluate(np.clip(s, 0.0, path.length_mm), 0)[0]
+    line_of = np.array([program.blocks[i].line for i in keep_blocks], dtype=np.int64)
+    pts = np.vstack([np.asarray(path.start_mm, dtype=float)[None, :], pts])
+    lines = np.concatenate([[path.blocks[0].line if path.blocks else 0], line_of[owner]])
     keep = np.r_[True, np.any(np.abs(np.diff(pts, axis=0)) > 1e-12, axis=1)]
-    return pts[keep], np.asarray(lines)[keep]
+    return pts[keep], lines[keep]
 
 
 def analyse(prog, path, samples, plan, traj, response, dwell_s, cam=None, stride: int = 1):
