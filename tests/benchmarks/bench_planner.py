@@ -51,7 +51,7 @@ def quality(ds_mm: float) -> None:
           f"{samples.s_mm.size} samples, F = {FEED} mm/s")
     print(f"{'split':>9} {'c':>4} {'profile':>7} {'cycle s':>8} {'toppra s':>8} {'ratio':>6} "
           f"{'v/vmax':>6} {'a/amax':>6} {'j/jmax':>6} {'pieces':>7} {'wall s':>6}")
-    for split, c in (("fixed", 0.5), ("fixed", 0.8), ("adaptive", 0.5), ("adaptive", 0.9)):
+    for split, c in (("fixed", 0.5), ("fixed", 0.7), ("fixed", 0.8), ("adaptive", 0.5), ("adaptive", 0.9)):
         lim = machine(c, split)
         ref = reference_time(samples, lim)
         for profile in (Profile.SOFT, Profile.BRISK):
