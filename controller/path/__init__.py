@@ -10,7 +10,8 @@ Modules: ``settings`` (PathSettings), ``lines_arcs`` (G0/G1/G2/G3),
 ``bsplines`` (BSPLINE, G5.2/G6.2 NURBS, G5/G5.1), ``interpolating``
 (CSPLINE, ASPLINE), ``curves`` (piecewise rational polynomials),
 ``arclength`` (s(u), u(s)), ``frenet`` (T, K, Q), ``elements`` (vectorised
-dispatch), ``builder`` (build_path), ``path`` (Path and its records),
+dispatch), ``blend`` (G641/G642/G645 corner rounding), ``builder``
+(build_path), ``path`` (Path and its records),
 ``extent`` (bounding box), ``error`` (interpolation error Er).
 """
 

@@ -10,7 +10,10 @@
    blocks; a dwell or stop in between means "no neighbour".
 3. Split spline curves at inner tangent discontinuities (multiple knots,
    G5 chains with broken tangents), so every corner of the path is a joint.
-4. Lay the elements end to end along s; record where each block begins and
+4. Round the corners between G1 lines in G641/G642/G645 (:mod:`controller.path.blend`):
+   the lines are trimmed and the blend becomes the last element of the block
+   ending at the corner.
+5. Lay the elements end to end along s; record where each block begins and
    ends, the events, and the joints (vectorised).
 """
 
@@ -22,6 +25,9 @@ import numpy as np
 
 from controller.errors import NcProgramError
 from controller.nc.blocks import Block, Motion, PathMode, SplineKind
+from controller.path.blend import (
+    BLEND_KIND_CODE, ROUNDING_MODES, BlendSegment, blend_segments, plan_blend,
+)
 from controller.path.bsplines import (
     SplineBuild, build_bezier, build_bspline, build_nurbs_fanuc, build_nurbs_linuxcnc,
 )
@@ -215,7 +221,42 @@ def _build(blocks: tuple[Block, ...], settings: PathSettings) -> Path:
             t_out = _start_tangent(after, blocks) if after else None
             build = build_interpolating(list(blocks[group.first : group.last + 1]), settings, t_in, t_out)
             _spline_pieces(group, build, settings, _SPLINE_CODE[blocks[group.first].spline.kind])
+    if settings.rounding:
+        _round_corners(blocks, groups, settings)
     return _layout(blocks, groups, settings)
+
+
+def _round_corners(blocks, groups: list[_Group], settings: PathSettings) -> None:
+    """Replace rounded line–line corners by blends: trim both lines, append the blend to the first."""
+    corners = []  # (group of the line in, group of the line out, CornerBlend)
+    previous = None  # the last line group, if only zero-length groups follow it
+    for g, group in enumerate(groups):
+        if group.kind == "zero":
+            continue
+        if group.kind == "line" and previous is not None:
+            first = groups[previous].first
+            if blocks[first].modal.path_mode in ROUNDING_MODES:
+                blend = plan_blend(blocks, first, group.first, settings)
+                if blend is not None:
+                    corners.append((previous, g, blend))
+        previous = g if group.kind == "line" else None
+    if not corners:
+        return
+    trims: dict[int, list] = {}  # group -> [cut at the start, cut at the end, blend segment]
+    for (g_in, g_out, blend), seg in zip(corners, blend_segments([c[2] for c in corners])):
+        trims.setdefault(g_in, [0.0, 0.0, None])[1:] = [blend.trim_mm, seg]
+        trims.setdefault(g_out, [0.0, 0.0, None])[0] = blend.trim_mm
+    for g, (cut_start, cut_end, seg) in trims.items():
+        group = groups[g]
+        _, (start, end), length, kind_code, first, last = group.pieces[0]
+        a, b = np.asarray(start, float), np.asarray(end, float)
+        m = (b - a) / length
+        group.pieces = []
+        if length - cut_start - cut_end > ZERO_LENGTH_MM:
+            group.pieces.append((LINE, (tuple(a + cut_start * m), tuple(b - cut_end * m)),
+                                 length - cut_start - cut_end, kind_code, first, last))
+        if seg is not None:
+            group.pieces.append((CURVE, seg, seg.length_mm, BLEND_KIND_CODE, first, last))
 
 
 def _event(block: Block, index: int, s: float) -> PathEvent:
@@ -235,6 +276,7 @@ def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
     block_s, block_end = np.zeros(n_blocks), np.zeros(n_blocks)
     cols = {k: [] for k in ("family", "member", "s_start", "length", "kind", "first", "last")}
     line_ends, arcs, curves, events = [], [], [], []
+    blend_starts = []  # (s, block) where a corner blend begins inside its block
     s = 0.0
     for group in groups:
         if group.kind in ("zero", "event"):
@@ -244,6 +286,8 @@ def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
             continue
         s0 = s
         for family, geom, length, kind_code, first, last in group.pieces:
+            if s > s0 and isinstance(geom, BlendSegment):
+                blend_starts.append((s, first))
             store = line_ends if family == LINE else arcs if family == ARC else curves
             for key, value in zip(cols, (family, len(store), s, length, kind_code, first, last)):
                 cols[key].append(value)
@@ -270,11 +314,17 @@ def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
                          np.array(cols["first"], np.intp), np.array(cols["last"], np.intp), rapid)
     freeze(table.kind_code, table.first_block, table.last_block, rapid, block_s, block_end)
     owners = np.flatnonzero(block_end > block_s)
+    owner_s = block_s[owners]
+    if blend_starts:  # a blend begins a second owned piece of its block: Path.sample_s samples it
+        extra_s, extra_block = (np.array(x) for x in zip(*blend_starts))
+        order = np.argsort(np.concatenate([owner_s, extra_s]), kind="stable")
+        owner_s = np.concatenate([owner_s, extra_s])[order]
+        owners = np.concatenate([owners, extra_block.astype(np.intp)])[order]
     start = np.asarray(blocks[0].start_mm if blocks else (0.0, 0.0, 0.0), float)
     if geometry.n_elements:
         start = geometry.evaluate(np.zeros(1, np.intp), np.zeros(1), 0)[0][0]
     arrays = [np.array([b.line for b in blocks], np.intp), np.array([b.feed_mm_s for b in blocks], float),
-              block_s[owners], owners]
+              owner_s, owners]
     freeze(*arrays, start)
     return Path(blocks, settings, s, start, block_s, block_end, table,
                 _joints(blocks, geometry, table, events, settings), tuple(events), geometry, *arrays)

@@ -53,12 +53,23 @@ class PathSettings:
         short blocks with 0.5° corners is *not* tangent-continuous, an arc
         meeting its tangent line is.  Also the angle above which a spline
         curve is split into two elements at an inner knot.
+    rounding : bool
+        Round corners between G1 lines in G641/G642/G645 (and CYCLE832, LinuxCNC
+        ``G64 P``) with the blend of :mod:`controller.path.blend`.  False: every
+        rounding mode runs as G64 (knee rule at the corners).
+    rounding_tolerance_mm : float
+        Contour tolerance ε of G642/G645 corners without ``CTOL=`` (and of G641
+        without ``ADIS=``), mm: the blend passes within ε of the corner (role of
+        Sinumerik MD33120 PATH_TRANS_POS_TOL / MD33100 COMPRESS_POS_TOL; machine key
+        ``controller.rounding_tolerance_mm``).
     """
 
     bspline_knots: str = "chord"
     cspline_window: int = 8
     arc_radius_tolerance_mm: float = 0.01
     tangent_tolerance_rad: float = 1e-3
+    rounding: bool = True
+    rounding_tolerance_mm: float = 0.01
 
     def __post_init__(self) -> None:
         if self.bspline_knots not in BSPLINE_KNOT_CONVENTIONS:
@@ -78,6 +89,10 @@ class PathSettings:
         if not 0 < self.tangent_tolerance_rad < math.pi / 2:
             raise MachineConfigError(
                 f"tangent_tolerance_rad = {self.tangent_tolerance_rad}: must be in (0, pi/2)"
+            )
+        if not (self.rounding_tolerance_mm > 0 and math.isfinite(self.rounding_tolerance_mm)):
+            raise MachineConfigError(
+                f"rounding_tolerance_mm = {self.rounding_tolerance_mm}: must be a positive length"
             )
 
     @classmethod
