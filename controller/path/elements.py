@@ -61,6 +61,29 @@ class CurveSegment:
         return [d[0]] + s_derivatives(d, order)
 
 
+def sorted_lookup(starts: np.ndarray, s: np.ndarray, sorted_input: bool = False) -> np.ndarray:
+    """Index of the last ``starts[k] <= s`` for each s, clipped to [0, len(starts) − 1].
+
+    ``starts`` is non-decreasing (so at a start the item that begins there is found).  With
+    ``sorted_input`` the caller guarantees that ``s`` is non-decreasing too: then only the
+    starts between s[0] and s[-1] are searched, by locating them among the s (a merge), which
+    is several times faster than a binary search per point and gives the same indices.
+    """
+    n, m = len(s), len(starts)
+    if not sorted_input or n < 64:
+        k = np.searchsorted(starts, s, side="right")
+        k -= 1
+        return np.maximum(k, 0, out=k)
+    lo = max(int(np.searchsorted(starts, s[0], side="right")) - 1, 0)
+    hi = int(np.searchsorted(starts, s[-1], side="right"))
+    # starts[lo + 1 : hi] lie in (s[0], s[-1]]: each moves the index up by one from its
+    # first s at or after it on (np.searchsorted "left": the points before it are below it)
+    first = np.searchsorted(s, starts[lo + 1 : max(hi, lo + 1)], side="left")
+    k = np.bincount(first, minlength=n).astype(np.intp, copy=False)
+    k[0] += lo
+    return np.cumsum(k, out=k)
+
+
 class Geometry:
     """All elements of a path: per element its family, index in the family, start and length.
 
@@ -79,41 +102,86 @@ class Geometry:
         self.s_start_mm = np.asarray(s_start_mm, float)
         self.length_mm = np.asarray(length_mm, float)
         self.lines, self.arcs, self.curves = lines, arcs, curves
-        freeze(self.family, self.member, self.s_start_mm, self.length_mm)
+        # per element and coordinate, the line's start and direction (0 for other elements),
+        # so lines evaluate on every point of a call without selecting them; and per family
+        # the number of its elements before each element (which families a sorted call hits)
+        is_line = self.family == LINE
+        line_members = self.member[is_line]
+        self._line_start = np.zeros((3, len(self.family)))
+        self._line_dir = np.zeros((3, len(self.family)))
+        self._line_start[:, is_line] = lines.start_mm[line_members].T
+        self._line_dir[:, is_line] = lines.direction[line_members].T
+        self._before = np.zeros((3, len(self.family) + 1), np.intp)
+        for code in (LINE, ARC, CURVE):
+            np.cumsum(self.family == code, out=self._before[code, 1:])
+        freeze(self.family, self.member, self.s_start_mm, self.length_mm, self._line_start,
+               self._line_dir, self._before)
 
     @property
     def n_elements(self) -> int:
         return len(self.family)
 
-    def element_of(self, s_mm: np.ndarray) -> np.ndarray:
-        """Element index of path positions ``s_mm`` (an element owns [s_start, s_end))."""
-        e = np.searchsorted(self.s_start_mm, s_mm, side="right") - 1
-        return np.clip(e, 0, self.n_elements - 1)
+    def element_of(self, s_mm: np.ndarray, sorted_input: bool = False) -> np.ndarray:
+        """Element index of path positions ``s_mm`` (an element owns [s_start, s_end)).
 
-    def evaluate(self, element: np.ndarray, s_local_mm: np.ndarray, order: int) -> list[np.ndarray]:
-        """[pos, T, K, Q][:order + 1] at local arc length ``s_local_mm`` of elements ``element``."""
+        ``sorted_input=True``: the caller guarantees ``s_mm`` is non-decreasing (faster lookup
+        among the elements between s[0] and s[-1], same result; see :func:`sorted_lookup`).
+        """
+        s = np.asarray(s_mm, dtype=float)
+        if self.n_elements == 0:
+            return np.zeros(s.shape, np.intp)
+        return sorted_lookup(self.s_start_mm, s, sorted_input)
+
+    def evaluate(self, element: np.ndarray, s_local_mm: np.ndarray, order: int,
+                 sorted_input: bool = False) -> list[np.ndarray]:
+        """[pos, T, K, Q][:order + 1] at local arc length ``s_local_mm`` of elements ``element``.
+
+        ``sorted_input=True``: ``element`` is non-decreasing (the families a call hits are then
+        known from its first and last element, and spline points need no sort).
+        """
         n = len(element)
+        hits = self._before[:, element[-1] + 1] - self._before[:, element[0]] if sorted_input and n else None
+        if hits is not None and np.count_nonzero(hits) == 1:  # a sorted call within one family
+            only = int(np.flatnonzero(hits)[0])
+            if only == ARC:
+                return self.arcs.evaluate(self.member.take(element), s_local_mm, order)
+            with_lines = only == LINE
+            arc_sel, curve_sel = None, (np.arange(n) if only == CURVE else None)
+        else:
+            fam = self.family.take(element)
+            arc_sel, curve_sel = np.flatnonzero(fam == ARC), np.flatnonzero(fam == CURVE)
+            if arc_sel.size == n:
+                return self.arcs.evaluate(self.member.take(element), s_local_mm, order)
+            with_lines = arc_sel.size + curve_sel.size < n
         out = [np.empty((n, 3)) for _ in range(order + 1)]
-        fam = self.family[element]
-        for code, handler in ((LINE, self.lines), (ARC, self.arcs)):
-            sel = np.flatnonzero(fam == code)
-            if sel.size:
-                values = handler.evaluate(self.member[element[sel]], s_local_mm[sel], order)
-                for k in range(order + 1):
-                    out[k][sel] = values[k]
-        sel = np.flatnonzero(fam == CURVE)
-        if sel.size:
-            el = element[sel]
-            if np.all(el == el[0]):
-                groups = [(el[0], sel)]
-            else:
-                order_idx = np.argsort(el, kind="stable")
-                sorted_el = el[order_idx]
-                cuts = np.flatnonzero(np.diff(sorted_el)) + 1
-                groups = [(sorted_el[g[0]], sel[order_idx[g]])
-                          for g in np.split(np.arange(len(el)), cuts)]
-            for e, pts in groups:
-                values = self.curves[self.member[e]].evaluate(s_local_mm[pts], order)
-                for k in range(order + 1):
-                    out[k][pts] = values[k]
+        if with_lines:  # on every point (0 off lines): the other families overwrite theirs
+            for j in range(3):
+                direction = self._line_dir[j].take(element)
+                np.multiply(direction, s_local_mm, out=out[0][:, j])
+                out[0][:, j] += self._line_start[j].take(element)
+                if order >= 1:
+                    out[1][:, j] = direction
+            for k in range(2, order + 1):
+                out[k].fill(0.0)
+        if arc_sel is not None and arc_sel.size:
+            values = self.arcs.evaluate(self.member.take(element.take(arc_sel)), s_local_mm.take(arc_sel),
+                                        order)
+            for k in range(order + 1):
+                out[k][arc_sel] = values[k]
+        if curve_sel is not None and curve_sel.size:
+            self._evaluate_curves(element, s_local_mm, order, curve_sel, sorted_input, out)
         return out
+
+    def _evaluate_curves(self, element, s_local_mm, order, sel, sorted_input, out) -> None:
+        el = element.take(sel)
+        if el[0] == el[-1] and (sorted_input or np.all(el == el[0])):
+            groups = [(el[0], sel)]
+        else:
+            order_idx = np.arange(len(el)) if sorted_input else np.argsort(el, kind="stable")
+            sorted_el = el[order_idx]
+            cuts = np.flatnonzero(np.diff(sorted_el)) + 1
+            groups = [(sorted_el[g[0]], sel[order_idx[g]]) for g in np.split(np.arange(len(el)), cuts)]
+        for e, pts in groups:
+            values = self.curves[self.member[e]].evaluate(s_local_mm[pts], order)
+            for k in range(order + 1):
+                out[k][pts] = values[k]

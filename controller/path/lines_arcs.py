@@ -265,9 +265,9 @@ class ArcFamily:
 
     def _select(self, flags: np.ndarray, count: int, idx: np.ndarray):
         """Rows of ``idx`` whose arc has ``flags`` (``count`` arcs of the family have it)."""
-        if count == len(flags):
-            return slice(None)
-        return np.flatnonzero(flags[idx]) if count else None
+        if count == 0:
+            return None
+        return slice(None) if count == len(flags) else np.flatnonzero(flags[idx])
 
     def s_of_u(self, idx: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Arc length from the start of arcs ``idx`` to sweep fraction ``u``, mm (closed form)."""

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.nc.blocks import Block, Modal, Motion
-from controller.path.elements import Geometry
+from controller.path.elements import Geometry, sorted_lookup
 from controller.path.settings import PathSettings
 
 EVAL_CHUNK = 1 << 15  # points per vectorised evaluation pass
@@ -208,16 +208,21 @@ class Path:
 
     # --- queries along s ----------------------------------------------------------
 
-    def _check_s(self, s_mm) -> np.ndarray:
+    def _check_s(self, s_mm, sorted_input: bool = False) -> np.ndarray:
         s = np.atleast_1d(np.asarray(s_mm, dtype=float))
+        if not s.size:
+            return s
         slack = 1e-9 * (1.0 + self.length_mm)
-        if s.size and (s.min() < -slack or s.max() > self.length_mm + slack or np.isnan(s).any()):
+        lo, hi = (s[0], s[-1]) if sorted_input else (s.min(), s.max())  # NaN: min/max are NaN
+        if not (lo >= -slack and hi <= self.length_mm + slack):
             raise ValueError(
                 f"s outside the path [0, {self.length_mm:.6g}] mm: {s.min():.6g}..{s.max():.6g}"
             )
-        return np.clip(s, 0.0, self.length_mm)
+        if lo < 0.0 or hi > self.length_mm:
+            return np.clip(s, 0.0, self.length_mm)
+        return s
 
-    def evaluate(self, s_mm: np.ndarray, order: int = 3) -> tuple[np.ndarray, ...]:
+    def evaluate(self, s_mm: np.ndarray, order: int = 3, *, sorted_input: bool = False) -> tuple[np.ndarray, ...]:
         """Geometry at path positions ``s_mm``.
 
         Parameters
@@ -226,6 +231,12 @@ class Path:
             Arc lengths in [0, L], mm, any order.
         order : int, 0..3
             Number of derivatives to return.
+        sorted_input : bool
+            The caller guarantees that ``s_mm`` is non-decreasing (as the IPO cycles of the
+            interpolator are).  Then only s[0] and s[-1] are range-checked and the elements are
+            looked up among those between s[0] and s[-1] (a merge instead of a binary search
+            per point); the result is the same as without it.  With unsorted s the result is
+            wrong: do not set it unless the order is guaranteed.
 
         Returns
         -------
@@ -236,44 +247,48 @@ class Path:
         """
         if not 0 <= order <= 3:
             raise ValueError("order must be 0, 1, 2 or 3")
-        s = self._check_s(s_mm)
-        if self.geometry.n_elements == 0:
+        s = self._check_s(s_mm, sorted_input)
+        geo = self.geometry
+        if geo.n_elements == 0:
             pos = np.tile(self.start_mm, (len(s), 1))
             return (pos,) + tuple(np.zeros_like(pos) for _ in range(order))
-        e = self.geometry.element_of(s)
-        local = np.clip(s - self.geometry.s_start_mm[e], 0.0, self.geometry.length_mm[e])
+        e = geo.element_of(s, sorted_input)
+        local = s - geo.s_start_mm.take(e)
+        np.minimum(np.maximum(local, 0.0, out=local), geo.length_mm.take(e), out=local)
         if len(s) <= EVAL_CHUNK:
-            return tuple(self.geometry.evaluate(e, local, order))
+            return tuple(geo.evaluate(e, local, order, sorted_input))
         out = tuple(np.empty((len(s), 3)) for _ in range(order + 1))
         for i in range(0, len(s), EVAL_CHUNK):  # chunks keep the temporaries in cache
-            part = self.geometry.evaluate(e[i : i + EVAL_CHUNK], local[i : i + EVAL_CHUNK], order)
+            part = geo.evaluate(e[i : i + EVAL_CHUNK], local[i : i + EVAL_CHUNK], order, sorted_input)
             for o, p in zip(out, part):
                 o[i : i + EVAL_CHUNK] = p
         return out
 
-    def element_at(self, s_mm: np.ndarray) -> np.ndarray:
-        """Element index (into ``elements``) at each s, int array (N,)."""
-        return self.geometry.element_of(self._check_s(s_mm))
+    def element_at(self, s_mm: np.ndarray, *, sorted_input: bool = False) -> np.ndarray:
+        """Element index (into ``elements``) at each s, int array (N,) (``sorted_input``: see ``evaluate``)."""
+        return self.geometry.element_of(self._check_s(s_mm, sorted_input), sorted_input)
 
-    def block_at(self, s_mm: np.ndarray) -> np.ndarray:
-        """Index of the block (into ``blocks``) that moves the tool at each s, int array (N,)."""
-        s = self._check_s(s_mm)
+    def block_at(self, s_mm: np.ndarray, *, sorted_input: bool = False) -> np.ndarray:
+        """Index of the block (into ``blocks``) that moves the tool at each s, int array (N,).
+
+        ``sorted_input``: ``s_mm`` is non-decreasing (faster, same result; see ``evaluate``).
+        """
+        s = self._check_s(s_mm, sorted_input)
         if len(self.owner_block) == 0:
             return np.zeros(len(s), np.intp)
-        k = np.clip(np.searchsorted(self.owner_s_mm, s, side="right") - 1, 0, len(self.owner_block) - 1)
-        return self.owner_block[k]
+        return self.owner_block.take(sorted_lookup(self.owner_s_mm, s, sorted_input))
 
-    def line_at(self, s_mm: np.ndarray) -> np.ndarray:
-        """NC source line of the block at each s, int array (N,)."""
-        return self.block_line[self.block_at(s_mm)]
+    def line_at(self, s_mm: np.ndarray, *, sorted_input: bool = False) -> np.ndarray:
+        """NC source line of the block at each s, int array (N,) (``sorted_input``: see ``block_at``)."""
+        return self.block_line.take(self.block_at(s_mm, sorted_input=sorted_input))
 
-    def feed_at(self, s_mm: np.ndarray) -> np.ndarray:
+    def feed_at(self, s_mm: np.ndarray, *, sorted_input: bool = False) -> np.ndarray:
         """Programmed feed (mm/s) of the block at each s (RAPID blocks: see ``rapid_at``)."""
-        return self.block_feed_mm_s[self.block_at(s_mm)]
+        return self.block_feed_mm_s.take(self.block_at(s_mm, sorted_input=sorted_input))
 
-    def rapid_at(self, s_mm: np.ndarray) -> np.ndarray:
+    def rapid_at(self, s_mm: np.ndarray, *, sorted_input: bool = False) -> np.ndarray:
         """True where the element at s is a G0 rapid, bool array (N,)."""
-        return self.element_table.rapid[self.element_at(s_mm)]
+        return self.element_table.rapid.take(self.element_at(s_mm, sorted_input=sorted_input))
 
     # --- whole-path helpers ---------------------------------------------------------
 

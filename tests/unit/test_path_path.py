@@ -176,3 +176,85 @@ def test_planar_arc_curvature_sign_and_g18():
     pos = path.evaluate(np.array([path.length_mm / 2]), 0)[0][0]
     # G2 in G18 from +Z: clockwise seen from +Y goes through -X
     np.testing.assert_allclose(pos, (-10, 0, 0), atol=1e-9)
+
+
+def _long_mixed(seed: int):
+    """Lines, planar and helical (spiral) arcs in all planes, zero-length blocks and splines, in random order."""
+    rng = np.random.default_rng(seed)
+    m = BlockMaker(feed_mm_s=50.0)
+    for i in range(120):
+        p = m.pos
+        kind = rng.integers(5)
+        if kind <= 1:
+            m.line(tuple(np.asarray(p) + rng.normal(0, 3, 3)), rapid=bool(kind))
+        elif kind == 2:
+            plane = [Plane.XY, Plane.ZX, Plane.YZ][rng.integers(3)]
+            a, b, n = plane.axes
+            centre = np.asarray(p, float).copy()
+            centre[a] += rng.uniform(1, 4)
+            end = np.asarray(p, float).copy()
+            r0, ang = centre[a] - p[a], rng.uniform(0.3, 5)
+            r1 = r0 * (1 + rng.uniform(-1e-3, 1e-3))
+            end[a], end[b] = centre[a] - r1 * math.cos(ang), centre[b] + r1 * math.sin(ang)
+            end[n] += rng.choice([0.0, rng.uniform(-2, 2)])
+            m.arc(tuple(end), cw=bool(rng.integers(2)), center_mm=tuple(centre), plane=plane)
+        elif kind == 3:
+            m.line(p)  # zero length: owns nothing
+        else:
+            q = np.asarray(p) + np.cumsum(rng.normal(0, 2, (4, 3)), axis=0)
+            m.splines([tuple(x) for x in q], SplineKind.BSPLINE)
+            m.line(tuple(q[-1] + (1.0, 0, 0)))
+        if rng.random() < 0.3:
+            m.feed_mm_s = float(rng.uniform(10, 100))
+    return build_path(m.blocks, PathSettings(arc_radius_tolerance_mm=0.01))
+
+
+def _sorted_s(path, rng, n, lo=0.0, hi=None):
+    """n sorted s in [lo, hi]: random, repeated, and exactly on element and block starts."""
+    hi = path.length_mm if hi is None else hi
+    starts = np.r_[path.element_table.s_start_mm, path.owner_s_mm, lo, hi]
+    starts = starts[(starts >= lo) & (starts <= hi)]
+    s = np.r_[rng.uniform(lo, hi, n), starts, starts[: len(starts) // 3]]
+    return np.sort(s)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_sorted_input_gives_the_same_lookup_and_geometry(seed):
+    path = _long_mixed(seed)
+    families = set(path.geometry.family.tolist())
+    assert families == {0, 1, 2} and path.geometry.arcs.spiral.any()
+    rng = np.random.default_rng(seed)
+    starts = path.geometry.s_start_mm
+    cases = [_sorted_s(path, rng, 3000), _sorted_s(path, rng, 40), np.array([path.length_mm]), np.zeros(1),
+             np.zeros(0), np.full(100, starts[7])]
+    # windows: inside one element of each family, across a few, from a boundary
+    firsts = [int(np.flatnonzero(path.geometry.family[:-6] == f)[0]) for f in (0, 1, 2)]
+    for e in firsts + [len(starts) // 2]:
+        cases += [np.linspace(starts[e] + 1e-3, starts[e + 1] - 1e-3, 200), np.linspace(starts[e], starts[e + 4], 300),
+                  _sorted_s(path, rng, 500, starts[e], starts[e + 6])]
+    for s in cases:
+        for name in ("element_at", "block_at", "line_at", "feed_at", "rapid_at"):
+            np.testing.assert_array_equal(getattr(path, name)(s, sorted_input=True), getattr(path, name)(s),
+                                          err_msg=name)
+        for order in range(4):
+            for a, b in zip(path.evaluate(s, order, sorted_input=True), path.evaluate(s, order)):
+                np.testing.assert_array_equal(a, b)
+    # at a boundary the element that begins there is used, sorted or not
+    s = np.repeat(starts, 2)
+    np.testing.assert_array_equal(path.element_at(s, sorted_input=True), np.repeat(np.arange(len(starts)), 2))
+    with pytest.raises(ValueError):
+        path.evaluate(np.array([0.0, path.length_mm + 1e-3]), 0, sorted_input=True)
+    with pytest.raises(ValueError):
+        path.evaluate(np.array([-1e-3, 1.0]), 0, sorted_input=True)
+
+
+def test_sorted_lookup_with_repeated_starts():
+    from controller.path.elements import sorted_lookup
+
+    rng = np.random.default_rng(4)
+    starts = np.sort(np.r_[0.0, np.round(rng.uniform(0, 50, 300), 1)])  # many equal starts
+    for n in (1, 63, 64, 1000, 20000):
+        s = np.sort(np.r_[rng.uniform(-1, 51, n), rng.choice(starts, n // 4)])
+        expected = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(starts) - 1)
+        np.testing.assert_array_equal(sorted_lookup(starts, s, sorted_input=True), expected)
+        np.testing.assert_array_equal(sorted_lookup(starts, s), expected)
