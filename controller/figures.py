@@ -11,13 +11,10 @@ import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
+from controller.analysis.plots import BINDING_COLOURS
 from controller.planner import LimitReason
 
-REASON_COLOURS = {
-    LimitReason.FEED: "#2ca02c", LimitReason.AXIS_VELOCITY: "#17becf", LimitReason.CENTRIPETAL_ACCEL: "#1f77b4",
-    LimitReason.CENTRIPETAL_JERK: "#9467bd", LimitReason.KNEE: "#d62728", LimitReason.STOP: "#7f7f7f",
-    LimitReason.CHORD_ERROR: "#bcbd22", LimitReason.LOOKAHEAD: "#ff7f0e",
-}
+REASON_COLOURS = {r: BINDING_COLOURS[r.name] for r in LimitReason}  # the report's colours
 RAMP_COLOUR = "#aec7e8"
 MAX_PLOT_POINTS = 20_000
 

@@ -122,7 +122,7 @@ def path_samples(path: Path, machine: MachineModel,
     jt = joints
     stops = [e.s_mm for e in events]
     knee_s, knee_in, knee_out, knee_line = [], [], [], []
-    jumps = []
+    jumps, jump_dk = np.zeros(0), np.zeros((0, 3))
     if jt is not None and jt.s_mm.size:
         stop_mask = jt.exact_stop | jt.motion_change | jt.has_event
         stops.extend(jt.s_mm[stop_mask].tolist())
@@ -136,8 +136,9 @@ def path_samples(path: Path, machine: MachineModel,
         kin, kout = jt.curvature_in, jt.curvature_out
         larger = np.where((np.linalg.norm(kin, axis=1) > np.linalg.norm(kout, axis=1))[:, None], kin, kout)
         curv[k[on_grid]] = larger[on_grid]
-        jump = np.linalg.norm(kin - kout, axis=1) > CURVATURE_JUMP_1_MM
-        jumps = jt.s_mm[jump & jt.tangent_continuous]
+        jump = (np.linalg.norm(kin - kout, axis=1) > CURVATURE_JUMP_1_MM) & jt.tangent_continuous & ~stop_mask
+        jumps = jt.s_mm[jump]
+        jump_dk = (kout - kin)[jump]
     block_starts = np.asarray(path.block_s_mm, dtype=float)
     ends = np.unique(np.append(block_starts[block_starts > 0.0], path.length_mm))
     stops_arr = np.unique(np.asarray(stops, dtype=float))
@@ -146,7 +147,7 @@ def path_samples(path: Path, machine: MachineModel,
         s_mm=s, tangent=tan, curvature=curv, dcurvature=dcurv, feed_mm_s=feed, line=path.line_at(s),
         block=block, block_end_s_mm=ends, stop_s_mm=stops_arr, knee_s_mm=np.asarray(knee_s, float),
         knee_dir_in=np.asarray(knee_in, float).reshape(-1, 3), knee_dir_out=np.asarray(knee_out, float).reshape(-1, 3),
-        knee_line=np.asarray(knee_line, np.int64), position_mm=pos,
+        knee_line=np.asarray(knee_line, np.int64), position_mm=pos, jump_s_mm=jumps, jump_dk=jump_dk,
     )
     return samples, np.asarray(jumps, float)
 
@@ -256,7 +257,7 @@ def simulate(
     axes = mach.axes.as_arrays()
     checker = LimitChecker(axes["max_velocity_mm_s"], axes["max_accel_mm_s2"], axes["max_jerk_mm_s3"],
                            limits.max_accel_ovl_factor, samples.knee_s_mm, jumps,
-                           judge_jerk=profile is Profile.SOFT)
+                           judge_jerk=profile is Profile.SOFT, transition_jerk=limits.transition_jerk_mm_s3)
     cycles = run_cycles(stream, drives, checker, _interp_sorted(samples.s_mm, samples.feed_mm_s), ffw, on_chunk)
     dwell_s = stream.dwell_total_s
     ref = None

@@ -10,8 +10,11 @@ continuous values slightly).  Two documented exceptions, as on the real controll
   cycles around a knee are judged against ``(1 + f) · a_max`` and their jerk is
   not judged;
 * **curvature jumps** at tangent joints (line → arc, arc → arc): the centripetal
-  acceleration ``v²·κ`` jumps, so the jerk there is the controller's
-  ``PATH_TRANS_JERK_LIM`` business (MD32432), not the axis jerk limit: not judged.
+  acceleration ``v²·κ`` steps within one cycle.  With a transition jerk J_trans
+  (MD32432 PATH_TRANS_JERK_LIM, ``transition_jerk``) the planner caps the speed there to
+  v²·|ΔK_i| <= J_trans,i·T_ipo, and the cycles around the jump are judged against
+  j_max,i + J_trans,i (the step's share of a finite difference is at most ¾·Δa/T, the
+  path's own jerk adds to it); without one their jerk is not judged.
 """
 
 from __future__ import annotations
@@ -63,17 +66,21 @@ class LimitChecker:
     KNEE_WINDOW, JERK_WINDOW = (1, 3), (1, 4)
 
     def __init__(self, v_max, a_max, j_max, ovl_factor: float, knee_s_mm=(), jump_s_mm=(),
-                 judge_jerk: bool = True) -> None:
+                 judge_jerk: bool = True, transition_jerk=None) -> None:
         self.limits = {"velocity": np.asarray(v_max, float), "acceleration": np.asarray(a_max, float),
                        "jerk": np.asarray(j_max, float)}
         self.ovl_factor = float(ovl_factor)
         self.knees = np.sort(np.asarray(knee_s_mm, dtype=float))
-        self.exempt = np.sort(np.concatenate([self.knees, np.asarray(jump_s_mm, dtype=float)]))
+        jumps = np.sort(np.asarray(jump_s_mm, dtype=float))
+        self.transition = None if transition_jerk is None else np.asarray(transition_jerk, float)
+        self.exempt = np.sort(np.concatenate([self.knees, jumps])) if self.transition is None else self.knees
+        self.jumps = jumps if self.transition is not None else np.zeros(0)
         self.quantities = QUANTITIES if judge_jerk else QUANTITIES[:2]
         # per (quantity, axis): worst ratio, its time, line and limit, and the count above the limit
         self.worst = {(q, i): (0.0, 0.0, 0, 0.0, 0) for q in self.quantities for i in range(3)}
         self.s_last: float | None = None  # s of the last row fed
-        self.recent = {"knee": np.zeros(0, np.int64), "exempt": np.zeros(0, np.int64)}
+        self.recent = {"knee": np.zeros(0, np.int64), "exempt": np.zeros(0, np.int64),
+                       "jump": np.zeros(0, np.int64)}
 
     def _first_cycles(self, name: str, points: np.ndarray, s: np.ndarray, next_s: float, lo: int,
                       reach: int) -> np.ndarray:
@@ -100,6 +107,8 @@ class LimitChecker:
                            *self.KNEE_WINDOW)
         skip_jerk = _windows(self._first_cycles("exempt", self.exempt, s, nxt, lo, self.JERK_WINDOW[1]), lo, hi,
                              *self.JERK_WINDOW)
+        at_jump = _windows(self._first_cycles("jump", self.jumps, s, nxt, lo, self.JERK_WINDOW[1]), lo, hi,
+                           *self.JERK_WINDOW)
         self.s_last = float(s[-1] if np.isnan(nxt) else nxt)
         values = chunk.derivatives_t() if derivatives is None else derivatives
         for quantity, value in zip(self.quantities, values):
@@ -109,13 +118,17 @@ class LimitChecker:
                 ratio *= 1.0 / limit
                 if quantity == "acceleration" and at_knee.any():
                     ratio[at_knee] *= 1.0 / (1.0 + self.ovl_factor)
+                jump_limit = limit + self.transition[i] if self.transition is not None else limit
                 if quantity == "jerk":
                     ratio[skip_jerk] = 0.0
+                    if at_jump.any():
+                        ratio[at_jump] *= limit / jump_limit
                 k = int(np.argmax(ratio))
                 best, t_s, line, best_lim, count = self.worst[(quantity, i)]
                 count += int(np.count_nonzero(ratio > 1.0 + REL_TOL))
                 if ratio[k] > best:
                     lim = limit * (1.0 + self.ovl_factor) if quantity == "acceleration" and at_knee[k] else limit
+                    lim = jump_limit if quantity == "jerk" and at_jump[k] and not skip_jerk[k] else lim
                     best, t_s, line, best_lim = float(ratio[k]), float(rows.t_s[k]), int(rows.line[k]), float(lim)
                 self.worst[(quantity, i)] = (best, t_s, line, best_lim, count)
 
@@ -130,7 +143,7 @@ class LimitChecker:
 
 
 def check_limits(traj, v_max, a_max, j_max, ovl_factor: float, knee_s_mm=(), jump_s_mm=(),
-                 judge_jerk: bool = True) -> tuple[LimitViolation, ...]:
+                 judge_jerk: bool = True, transition_jerk=None) -> tuple[LimitViolation, ...]:
     """Violations of the axis limits by the set-points.
 
     Parameters
@@ -145,8 +158,10 @@ def check_limits(traj, v_max, a_max, j_max, ovl_factor: float, knee_s_mm=(), jum
         s of knees and of curvature jumps (see the module docstring).
     judge_jerk : bool
         False for BRISK (no jerk limit by definition).
+    transition_jerk : array-like, shape (3,), optional
+        J_trans per axis, mm/s³ (MD32432); None: the jerk at curvature jumps is not judged.
     """
-    checker = LimitChecker(v_max, a_max, j_max, ovl_factor, knee_s_mm, jump_s_mm, judge_jerk)
+    checker = LimitChecker(v_max, a_max, j_max, ovl_factor, knee_s_mm, jump_s_mm, judge_jerk, transition_jerk)
     for chunk in traj.chunks(CHUNK):
         checker.update(chunk)
     return checker.result()

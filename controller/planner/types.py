@@ -65,11 +65,15 @@ class PathSamples:
         Unit tangent before and after each knee.
     knee_line : ndarray of int, shape (J,)
         NC line of the block that starts at each knee.
+    jump_s_mm : ndarray, shape (H,)
+        s of tangent joints where the curvature jumps (line → arc, arc → arc of another radius).
+    jump_dk : ndarray, shape (H, 3)
+        The jump of the curvature vector there, K_out − K_in, 1/mm.
     position_mm : ndarray, shape (N, 3), optional
         r(s); used by the toppra reference and the interpolator when no position function is
         given.  If omitted, it is integrated from the tangent (starting at the origin).
-    block_end_index, stop_index, knee_index : ndarray of int
-        Sample index of each block end, stop and knee (derived, not passed).
+    block_end_index, stop_index, knee_index, jump_index : ndarray of int
+        Sample index of each block end, stop, knee and curvature jump (derived, not passed).
     """
 
     s_mm: np.ndarray
@@ -86,9 +90,12 @@ class PathSamples:
     knee_dir_out: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     knee_line: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     position_mm: np.ndarray | None = None
+    jump_s_mm: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    jump_dk: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     block_end_index: np.ndarray = field(init=False, repr=False)
     stop_index: np.ndarray = field(init=False, repr=False)
     knee_index: np.ndarray = field(init=False, repr=False)
+    jump_index: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         s = _as_array(self, "s_mm", self.s_mm, float, (-1,))
@@ -116,7 +123,10 @@ class PathSamples:
         _as_array(self, "knee_line", self.knee_line, np.int64, (j,))
         if self.position_mm is not None:
             _as_array(self, "position_mm", self.position_mm, float, (n, N_AXES))
-        for name, what in (("block_end_s_mm", "block end"), ("stop_s_mm", "stop"), ("knee_s_mm", "knee")):
+        h = _as_array(self, "jump_s_mm", self.jump_s_mm, float, (-1,)).size
+        _as_array(self, "jump_dk", self.jump_dk, float, (h, N_AXES))
+        for name, what in (("block_end_s_mm", "block end"), ("stop_s_mm", "stop"), ("knee_s_mm", "knee"),
+                           ("jump_s_mm", "jump")):
             index = _frozen(self.index_of(getattr(self, name), what))  # each must be a sample
             object.__setattr__(self, what.replace(" ", "_") + "_index", index)
 
@@ -167,6 +177,7 @@ class LimitReason(enum.IntEnum):
     STOP = 5
     CHORD_ERROR = 6
     LOOKAHEAD = 7
+    TRANSITION_JERK = 8
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,6 +201,10 @@ class PlannerLimits:
         Allowed chord error of one IPO step on a curve, mm.
     lookahead_blocks : int
         Number of prepared blocks N; the speed must allow a stop at the end of the last one.
+    transition_jerk_mm_s3 : tuple of 3 float, optional
+        Axis jerk allowed at curvature jumps (MD32432 PATH_TRANS_JERK_LIM): the centripetal
+        acceleration v²·K_i steps there within one IPO cycle, so the speed is capped to
+        v²·|ΔK_i| <= J_i·T_ipo.  None: no cap (the jump's jerk is not limited).
     accel_split : str
         How c splits the axis budget when c > 0.  "fixed" (default, the controller's rule): the
         path terms always get (1 - c)·a_i and (1 - c)·j_i.  "adaptive": the curvature terms may
@@ -207,6 +222,7 @@ class PlannerLimits:
     chord_tolerance_mm: float = 0.001
     lookahead_blocks: int = 100
     accel_split: str = "fixed"
+    transition_jerk_mm_s3: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         for name in ("v_max_mm_s", "a_max_mm_s2", "j_max_mm_s3"):
@@ -225,6 +241,11 @@ class PlannerLimits:
             raise MachineConfigError(
                 f"PlannerLimits.lookahead_blocks must be >= 1, got {self.lookahead_blocks}")
         object.__setattr__(self, "lookahead_blocks", int(self.lookahead_blocks))
+        if self.transition_jerk_mm_s3 is not None:
+            values = tuple(float(x) for x in self.transition_jerk_mm_s3)
+            if len(values) != N_AXES or not all(np.isfinite(x) and x > 0.0 for x in values):
+                raise MachineConfigError(f"PlannerLimits.transition_jerk_mm_s3 must be 3 positive values, got {values}")
+            object.__setattr__(self, "transition_jerk_mm_s3", values)
         if self.accel_split not in ("fixed", "adaptive"):
             raise MachineConfigError(
                 f"PlannerLimits.accel_split must be 'fixed' or 'adaptive', got {self.accel_split!r}")
@@ -245,6 +266,8 @@ class PlannerLimits:
             chord_tolerance_mm=ctl.chord_tolerance_mm,
             lookahead_blocks=ctl.lookahead_blocks,
             accel_split=getattr(ctl, "accel_split", "fixed"),
+            transition_jerk_mm_s3=(tuple(ax.transition_jerk_mm_s3 for ax in axes)
+                                   if all(getattr(ax, "transition_jerk_mm_s3", None) for ax in axes) else None),
         )
 
     @property

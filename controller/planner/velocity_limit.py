@@ -36,7 +36,8 @@ Path limits (the 1-D problem along s):
 With c > 0 every axis stays within a_i and j_i exactly (at the samples).  The other caps:
 programmed feed (a block-boundary sample takes the lower feed of its two blocks), axis velocity
 v <= vmax_i/|T_i|, the IPO chord error v <= sqrt(8·tol/|K|)/T_ipo, the knee rule at non-tangent
-joints v·|T_out,i - T_in,i| <= f·a_i·T_ipo, zero at stops and at both ends, and the look-ahead
+joints v·|T_out,i - T_in,i| <= f·a_i·T_ipo, the transition jerk at curvature jumps (SOFT)
+v²·|K_out,i - K_in,i| <= J_trans,i·T_ipo (MD32432), zero at stops and at both ends, and the look-ahead
 cap (``lookahead.py``).  Smooth caps are eroded by one sample (min over i-1, i, i+1) so that
 enforcing them at the samples also covers the path between samples, as long as no cap dips
 below both neighbours between two samples: ``grid.refine_grid`` makes the grid dense enough
@@ -191,6 +192,22 @@ def _knee_caps(samples: PathSamples, limits: PlannerLimits, v: np.ndarray, reaso
     axis[idx[hit]] = ax[hit]
 
 
+def _transition_caps(samples: PathSamples, limits: PlannerLimits, v: np.ndarray, reason, axis) -> None:
+    """Cap the speed in place at curvature jumps (MD32432): the axis acceleration v²·K_i steps
+    by v²·ΔK_i within one IPO cycle, so v²·|ΔK_i| <= J_i·T_ipo with J the transition jerk."""
+    if limits.transition_jerk_mm_s3 is None or samples.jump_s_mm.size == 0:
+        return
+    idx = samples.jump_index
+    allowed = np.asarray(limits.transition_jerk_mm_s3) * limits.ipo_cycle_s  # mm/s² per cycle
+    ratio = (np.abs(samples.jump_dk) / allowed[None, :]).T  # 1/v² per axis
+    worst, ax = _inverse_max(ratio)  # 1 / max_i ratio_i = v² at the cap
+    v_jump = np.sqrt(worst)
+    np.minimum.at(v, idx, v_jump)
+    hit = v[idx] == v_jump
+    reason[idx[hit]] = LimitReason.TRANSITION_JERK
+    axis[idx[hit]] = ax[hit]
+
+
 def velocity_limit(
     samples: PathSamples,
     limits: PlannerLimits,
@@ -247,6 +264,8 @@ def velocity_limit(
     j_path = budget.jerk_mm_s3(None, v, a_path)
     a_path, j_path = _erode_min(a_path), _erode_min(j_path)
     _knee_caps(samples, limits, v, reason, axis)
+    if soft:  # BRISK has no jerk limit
+        _transition_caps(samples, limits, v, reason, axis)
     stops = np.concatenate([[0, samples.s_mm.size - 1], samples.stop_index])
     v[stops] = 0.0
     reason[stops] = LimitReason.STOP
