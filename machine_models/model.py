@@ -126,6 +126,10 @@ class ControllerParams:
     path acceleration (|s̈·Tᵢ| ≤ (1 − c)·a_max_i).  c = 0 means *no split*: each part may
     use the full axis acceleration on its own (|v²Kᵢ| ≤ a_max_i and |s̈Tᵢ| ≤ a_max_i), as
     on a Sinumerik with MD20602 = 0.
+
+    ``rounding_tolerance_mm`` is the contour tolerance ε of corner rounding (G642/G645
+    without ``CTOL=``, G641 without ``ADIS=``): the blend of :mod:`controller.path.blend`
+    passes within ε of a line–line corner (Siemens: 0.01 mm suits most applications).
     """
 
     ipo_cycle_s: float = _field("s", "interpolation (IPO) cycle: one set-point per cycle")
@@ -134,7 +138,7 @@ class ControllerParams:
     )
     max_path_jerk_mm_s3: float = _field("mm/s³", "jerk limit along the path in SOFT (MD20600)")
     compress_pos_tol_mm: float = _field(
-        "mm", "axis tolerance of G642 rounding and compressors (MD33100 COMPRESS_POS_TOL)"
+        "mm", "axis tolerance of compressors (MD33100 COMPRESS_POS_TOL; not applied yet)"
     )
     chord_tolerance_mm: float = _field(
         "mm", "max chord error of IPO sampling: v²·T²·κ/8 ≤ tol"
@@ -156,6 +160,10 @@ class ControllerParams:
         "points", "CSPLINE moving window (MD20160 CUBIC_SPLINE_BLOCKS); 0 = global solve", 8
     )
     feed_override: float = _field("", "feed override factor (0 < f ≤ 1.2)", 1.0)
+    rounding_tolerance_mm: float = _field(
+        "mm", "G642/G645 corner tolerance without CTOL= (also G641 without ADIS=); "
+        "like MD33120 PATH_TRANS_POS_TOL", 0.01
+    )
 
     def __post_init__(self) -> None:
         if 0 < self.cspline_window < MIN_CSPLINE_WINDOW:
@@ -427,6 +435,9 @@ def _read_controller(t: Table) -> ControllerParams:
         rapid_feed_mm_s=t.float("rapid_feed_mm_s", above=0.0),
         feed_override=t.float("feed_override", _default(c, "feed_override"), above=0.0, maxval=1.2),
         arc_radius_tolerance_mm=t.float("arc_radius_tolerance_mm", above=0.0),
+        rounding_tolerance_mm=t.float(
+            "rounding_tolerance_mm", _default(c, "rounding_tolerance_mm"), above=0.0
+        ),
     )
     t.finish()
     return t.construct(ControllerParams, **values)

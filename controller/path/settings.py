@@ -103,6 +103,7 @@ class PathSettings:
             bspline_knots=c.bspline_knots,
             cspline_window=int(c.cspline_window),
             arc_radius_tolerance_mm=float(c.arc_radius_tolerance_mm),
+            rounding_tolerance_mm=float(c.rounding_tolerance_mm),
         )
 
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -19,6 +21,7 @@ from controller.path import PathSettings, build_path
 from controller.path.blend import DEFAULT_RATIO, KNOTS, MAX_TURN_RAD, zhao_control_points
 from controller.path.error import interpolation_error
 from controller.path.synthetic import BlockMaker
+from machine_models import load_machine
 
 BLEND = 2  # kind code of a blend element ("bspline")
 
@@ -266,6 +269,28 @@ def test_near_reversal_limit():
 
 
 # --- settings and the machine key -------------------------------------------------------------
+
+def test_machine_key_rounding_tolerance(tmp_path):
+    m = load_machine("kx10")
+    assert m.controller.rounding_tolerance_mm == 0.01
+    assert PathSettings.from_machine(m).rounding_tolerance_mm == 0.01
+    assert PathSettings.from_machine(m).rounding
+    wide = load_machine("kx10", ["controller.rounding_tolerance_mm=0.04"])
+    path = build_path(read_program("t.mpf", text="G642 G1 X10 F1000\nY10\nM30", dialect="sinumerik").blocks,
+                      wide)
+    (e,) = blend_elements(path)
+    s0, length = path.element_table.s_start_mm[e], path.element_table.length_mm[e]
+    assert distance_to_point(path, s0, s0 + length, (10, 0, 0)) == pytest.approx(0.04, abs=1e-9)
+    for bad in ("0", "-0.01", "nan"):
+        with pytest.raises(MachineConfigError, match="rounding_tolerance_mm"):
+            load_machine("kx10", [f"controller.rounding_tolerance_mm={bad}"])
+    # optional in a machine file: absent, it takes the documented default
+    kx10 = resources.files("machine_models").joinpath("kx10.toml").read_text(encoding="utf-8")
+    assert re.search(r"^rounding_tolerance_mm = 0\.01$", kx10, flags=re.M)
+    minimal = tmp_path / "minimal.toml"
+    minimal.write_text(re.sub(r"^rounding_tolerance_mm = .*$", "", kx10, flags=re.M), encoding="utf-8")
+    assert load_machine(minimal).controller.rounding_tolerance_mm == 0.01
+
 
 def test_settings_validation():
     with pytest.raises(MachineConfigError):
