@@ -16,19 +16,24 @@ float64 rounding) for millions of points with a k-d tree:
 2. For each query point the k nearest midpoints are looked up and p is projected exactly on the
    k parent segments; the best distance d_best is a true distance.
 3. **Certificate**: if the k-th midpoint is at d_k with d_k − half_max ≥ d_best, no segment left
-   out can be closer, so d_best is the exact minimum.  Points without a certificate are asked
-   again with 4k neighbours (far points, dense bundles of passes), until certified or k covers
-   every piece.  The answer is therefore exact whatever the geometry; only the time depends on
-   it.
+   out can be closer, so d_best is the exact minimum.  The first query only asks for midpoints
+   within R = 2 half_max (a bounded query is much cheaper); if fewer than k lie inside, the
+   missing ones are at least R away and R takes the place of d_k.  Points without a certificate
+   are asked again, unbounded, with 4k neighbours (far points, dense bundles of passes), until
+   certified or k covers every piece.  The answer is therefore exact whatever the geometry; only
+   the time depends on it.  (Bounds are compared with a 1e-9 mm slack against rounding.)
 
 All the work is vectorised in chunks of at most ``budget`` (point, candidate) pairs, so memory
-stays bounded (about 150 bytes per pair) for any N.
+stays bounded (about 150 bytes per pair) for any N; the chunks are also kept to ~16k pairs so
+that the temporaries stay in the CPU cache (3× faster per pair than 250k-pair chunks).
 
 Windowed search (``s_hint_mm``, ``window_mm``): only the segments whose parameter range meets
 [s_hint − w, s_hint + w] are candidates.  This is the "same place on the path" distance, e.g. the
 actual tool point against the commanded path near the commanded s, which cannot jump to another
-pass of a raster that happens to be closer.  Exact within the window (a padded candidate matrix,
-chunked by the largest window in the chunk).
+pass of a raster that happens to be closer.  Exact within the window, and the brute force's
+answer (ties to the lowest segment index): branch and bound over runs of 16 consecutive segments,
+the run holding s_hint first, then only the runs of the window whose bounding box comes within
+the best distance.
 
 Point to smooth curve (``project_to_curve``)
 ---------------------------------------------
@@ -54,8 +59,16 @@ from scipy.spatial import cKDTree
 # (point, candidate) pairs handled at once (about 150 bytes each, so ~40 MB of temporaries);
 # larger chunks are no faster (measured: 1e6 points, 1e5 segments).
 DEFAULT_BUDGET_PAIRS = 250_000
+# pairs per vectorised pass: with ~16k pairs the temporaries stay in the CPU cache, and a pair
+# costs ~20 ns instead of ~75 ns with 250k (measured on the stellabee1 run, one core)
+_CACHE_PAIRS = 16_384
 _FIRST_K = 8
 _NEWTON_STEPS = 12
+# distances are compared with this slack (mm) where a rounding error could flip a bound: far above
+# the float64 rounding of a distance (~1e-13 mm at 1 m), far below any length that matters
+_ROUND_MM = 1e-9
+# consecutive segments per bounding box of the windowed search
+_BLOCK = 16
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -184,11 +197,15 @@ def segment_table(curve: Curve) -> np.ndarray:
     Segments shorter than 1e-12 mm count as points (1/|d|² = 0, so u = 0): the error is below
     1e-12 mm and 1/|d|² cannot overflow.
     """
-    a = curve.pos_mm[:-1]
-    d = np.diff(curve.pos_mm, axis=0)
-    dd = np.einsum("ij,ij->i", d, d)
-    inv = np.divide(1.0, dd, out=np.zeros_like(dd), where=dd > 1e-24)
-    return _readonly(np.ascontiguousarray(np.column_stack([a, d, inv]).T))
+    pos = curve.pos_mm
+    table = np.empty((7, max(pos.shape[0] - 1, 0)))
+    table[0:3] = pos[:-1].T
+    d = table[3:6]
+    np.subtract(pos[1:].T, pos[:-1].T, out=d)
+    dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    np.divide(1.0, dd, out=table[6], where=dd > 1e-24)
+    table[6][~(dd > 1e-24)] = 0.0
+    return _readonly(table)
 
 
 def _project_candidates(p: np.ndarray, table: np.ndarray, seg: np.ndarray):
@@ -242,17 +259,23 @@ class PolylineIndex:
             raise ValueError("PolylineIndex: the curve needs at least one segment (2 vertices)")
         a = curve.pos_mm[:-1]
         d = np.diff(curve.pos_mm, axis=0)
-        length = np.linalg.norm(d, axis=1)
+        length = np.sqrt(np.einsum("ij,ij->i", d, d))
         if piece_mm is None:
             positive = length[length > 0.0]
             median = float(np.median(positive)) if positive.size else 1.0
             piece_mm = max(2.0 * median, float(length.sum()) / (2.0 * length.size), 1e-9)
         n_piece = np.maximum(1, np.ceil(length / piece_mm)).astype(np.int64)
-        seg = np.repeat(np.arange(length.size), n_piece)
-        k = np.arange(seg.size) - np.repeat(np.cumsum(n_piece) - n_piece, n_piece)
-        mid = a[seg] + d[seg] * ((k + 0.5) / n_piece[seg])[:, None]
+        if np.all(n_piece == 1):  # dense samples: one piece per segment
+            seg = np.arange(length.size)
+            mid = a + 0.5 * d
+        else:
+            seg = np.repeat(np.arange(length.size), n_piece)
+            k = np.arange(seg.size) - np.repeat(np.cumsum(n_piece) - n_piece, n_piece)
+            mid = a[seg] + d[seg] * ((k + 0.5) / n_piece[seg])[:, None]
         half = float(np.max(length / (2.0 * n_piece)))
-        return cls(curve, cKDTree(mid), _readonly(seg), half, segment_table(curve))
+        # the midpoint-split tree builds ~2x faster and answers these queries as fast
+        tree = cKDTree(mid, balanced_tree=False)
+        return cls(curve, tree, _readonly(seg), half, segment_table(curve))
 
 
 def _as_points(points_mm: np.ndarray) -> np.ndarray:
@@ -265,70 +288,158 @@ def _as_points(points_mm: np.ndarray) -> np.ndarray:
 def _result(curve: Curve, p: np.ndarray, seg: np.ndarray, u: np.ndarray) -> Projection:
     a = curve.pos_mm[seg]
     foot = a + u[:, None] * (curve.pos_mm[seg + 1] - a)
-    dist = np.linalg.norm(p - foot, axis=1)
+    dist = np.sqrt(_norm2(p - foot))
     s = curve.s_mm[seg] + u * (curve.s_mm[seg + 1] - curve.s_mm[seg])
     return Projection(_readonly(dist), _readonly(s), _readonly(seg), _readonly(foot),
                       _readonly(curve.segment_line[seg]))
 
 
 def _tree_search(index: PolylineIndex, p: np.ndarray, budget: int) -> tuple[np.ndarray, np.ndarray]:
-    """Exact nearest segment and its u for points p (N, 3) with the certificate of the docstring."""
+    """Exact nearest segment and its u for points p (N, 3) with the certificate of the docstring.
+
+    The first round asks only for the midpoints within 2 half_max (a bounded query is ~2.5x
+    cheaper): a point whose best distance is at most half_max is certified by the radius when
+    fewer than k midpoints lie inside it, else by the k-th.  Single-threaded, in cache-sized chunks.
+    """
     table = index.table
     n_pieces = index.piece_segment.size
+    half = index.half_max_mm
     best_seg = np.zeros(len(p), np.int64)
     best_u = np.zeros(len(p))
     todo = np.arange(len(p))
     k = min(_FIRST_K, n_pieces)
+    radius = 2.0 * half if half > 0.0 else np.inf
     while todo.size:
         failed = []
-        chunk = max(1, budget // k)
+        chunk = max(1, min(budget, _CACHE_PAIRS) // k)
+        complete = k >= n_pieces and radius == np.inf  # every piece is a candidate
         for lo in range(0, todo.size, chunk):
             ids = todo[lo:lo + chunk]
-            d_mid, piece = index.tree.query(p[ids], k=k, workers=-1)
+            q = p[ids]
+            d_mid, piece = index.tree.query(q, k=k, distance_upper_bound=radius)
             d_mid, piece = d_mid.reshape(len(ids), k), piece.reshape(len(ids), k)
+            # beyond the radius the tree answers (inf, P): any real segment is a valid candidate
             seg = index.piece_segment[np.minimum(piece, n_pieces - 1)]
-            dist2, u = _project_candidates(p[ids], table, seg)
+            dist2, u = _project_candidates(q, table, seg)
+            # among equal distances (a foot on a shared vertex) the first column wins: the segment
+            # with the nearer midpoint, the side of the vertex the point is on (a good Newton seed)
             j = np.argmin(dist2, axis=1)
             rows = np.arange(len(ids))
             best_seg[ids], best_u[ids] = seg[rows, j], u[rows, j]
-            slack = d_mid[:, -1] - index.half_max_mm
-            ok = (k >= n_pieces) | (slack * np.abs(slack) >= dist2[rows, j]) & (slack >= 0.0)
+            if complete:
+                continue
+            # pieces not returned are at least min(d_k, radius) away, so segments min(...) - half
+            slack = np.minimum(d_mid[:, -1], radius) - half - _ROUND_MM
+            ok = (slack >= 0.0) & (slack * slack >= dist2[rows, j])
             failed.append(ids[~ok])
-        todo = np.concatenate(failed)
+        todo = np.concatenate(failed) if failed else todo[:0]
         k = min(4 * k, n_pieces)
+        radius = np.inf
     return best_seg, best_u
+
+
+def _block_boxes(curve: Curve) -> np.ndarray:
+    """Bounding boxes (6, B) of the runs of ``_BLOCK`` consecutive segments: lo xyz, hi xyz."""
+    pos = curve.pos_mm
+    n_seg = curve.n_segments
+    starts = np.arange(0, n_seg, _BLOCK)
+    ends = np.minimum(starts + _BLOCK, n_seg)  # the last vertex of each block
+    lo = np.minimum(np.minimum.reduceat(pos[:-1], starts, axis=0), pos[ends])
+    hi = np.maximum(np.maximum.reduceat(pos[:-1], starts, axis=0), pos[ends])
+    return np.ascontiguousarray(np.column_stack([lo, hi]).T)
+
+
+def _box_distance(p: np.ndarray, boxes: np.ndarray, block: np.ndarray) -> np.ndarray:
+    """Distance of points p (C, 3) to the boxes ``block`` (C, w), a lower bound of the distance
+    to every segment of the block."""
+    total = None
+    for c in range(3):
+        x = p[:, c, None]
+        gap = np.maximum(boxes[c][block] - x, x - boxes[c + 3][block])
+        np.maximum(gap, 0.0, out=gap)
+        gap *= gap
+        total = gap if total is None else total + gap
+    return np.sqrt(total, out=total)
 
 
 def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: float,
                    budget: int) -> tuple[np.ndarray, np.ndarray]:
-    """Exact nearest segment among those whose s range meets [s_hint − w, s_hint + w]."""
+    """Exact nearest segment among those whose s range meets [s_hint − w, s_hint + w].
+
+    Branch and bound on runs of ``_BLOCK`` segments: the run holding s_hint is measured first;
+    the other runs of the window are measured only where their bounding box comes within the
+    best distance (+ rounding slack).  The answer is the brute force's over the window, ties
+    included (the lowest segment index among equal distances).
+    """
     s = curve.s_mm
     n_seg = curve.n_segments
     first = np.clip(np.searchsorted(s[1:], s_hint - window_mm, side="left"), 0, n_seg - 1)
     last = np.clip(np.searchsorted(s[:-1], s_hint + window_mm, side="right") - 1, 0, n_seg - 1)
     last = np.maximum(last, first)
-    count = last - first + 1
-    order = np.argsort(count, kind="stable")
-    count_sorted = count[order]
+    centre = np.clip(np.searchsorted(s, s_hint, side="right") - 1, first, last)
     table = segment_table(curve)
-    best_seg = np.zeros(len(p), np.int64)
-    best_u = np.zeros(len(p))
-    lo = 0
-    while lo < len(p):
-        # sorted by count: (n points) × (their largest window) grows with n, find the largest n
-        sizes = (np.arange(1, len(p) - lo + 1)) * count_sorted[lo:]
-        hi = lo + max(1, int(np.searchsorted(sizes, budget, side="right")))
-        ids = order[lo:hi]
-        width = int(count_sorted[hi - 1])
-        seg = first[ids, None] + np.arange(width)[None, :]
-        valid = seg <= last[ids, None]
+    boxes = _block_boxes(curve)
+    offsets = np.arange(_BLOCK)
+
+    def measure(ids: np.ndarray, block: np.ndarray):
+        """Best (dist², segment, u) of points ids over block (len(ids),) within their windows."""
+        seg = block[:, None] * _BLOCK + offsets
+        valid = (seg >= first[ids, None]) & (seg <= last[ids, None])
         seg = np.minimum(seg, n_seg - 1)
         dist2, u = _project_candidates(p[ids], table, seg)
         dist2[~valid] = np.inf
-        j = np.argmin(dist2, axis=1)
+        j = np.argmin(dist2, axis=1)  # the lowest index among ties
         rows = np.arange(len(ids))
-        best_seg[ids], best_u[ids] = seg[rows, j], u[rows, j]
+        return dist2[rows, j], seg[rows, j], u[rows, j]
+
+    # 1. the run holding the hint
+    best_d2 = np.empty(len(p))
+    best_seg = np.zeros(len(p), np.int64)
+    best_u = np.zeros(len(p))
+    home = centre // _BLOCK
+    chunk = max(1, _CACHE_PAIRS // _BLOCK)
+    for lo in range(0, len(p), chunk):
+        ids = np.arange(lo, min(lo + chunk, len(p)))
+        best_d2[ids], best_seg[ids], best_u[ids] = measure(ids, home[ids])
+    best = np.sqrt(best_d2)
+    # 2. the other runs of each window, by bounding box; points sorted by their number of runs
+    b_first, b_last = first // _BLOCK, last // _BLOCK
+    count = b_last - b_first + 1
+    order = np.argsort(count, kind="stable")
+    order = order[count[order] > 1]
+    count_sorted = count[order]
+    pair_point, pair_block = [], []
+    lo = 0
+    while lo < order.size:
+        sizes = np.arange(1, order.size - lo + 1) * count_sorted[lo:]
+        hi = lo + max(1, int(np.searchsorted(sizes, min(budget, 4 * _CACHE_PAIRS), side="right")))
+        ids = order[lo:hi]
+        block = b_first[ids, None] + np.arange(int(count_sorted[hi - 1]))
+        candidate = block <= b_last[ids, None]
+        block = np.minimum(block, b_last[ids, None])
+        near = _box_distance(p[ids], boxes, block) <= best[ids, None] + _ROUND_MM
+        candidate &= near & (block != home[ids, None])
+        r, c = np.nonzero(candidate)
+        pair_point.append(ids[r])
+        pair_block.append(block[r, c])
         lo = hi
+    pair_point = np.concatenate(pair_point) if pair_point else np.zeros(0, np.int64)
+    if pair_point.size:
+        pair_block = np.concatenate(pair_block)
+        d2 = np.empty(pair_point.size)
+        sg = np.empty(pair_point.size, np.int64)
+        uu = np.empty(pair_point.size)
+        for lo in range(0, pair_point.size, chunk):
+            sl = slice(lo, lo + chunk)
+            d2[sl], sg[sl], uu[sl] = measure(pair_point[sl], pair_block[sl])
+        # per point: the smallest distance, then the lowest segment (the brute force's argmin)
+        pick = np.lexsort((sg, d2, pair_point))
+        pt = pair_point[pick]
+        head = np.r_[True, pt[1:] != pt[:-1]]
+        pick, pt = pick[head], pt[head]
+        better = (d2[pick] < best_d2[pt]) | ((d2[pick] == best_d2[pt]) & (sg[pick] < best_seg[pt]))
+        pick, pt = pick[better], pt[better]
+        best_seg[pt], best_u[pt] = sg[pick], uu[pick]
     return best_seg, best_u
 
 
@@ -357,6 +468,14 @@ def project_to_polyline(points_mm: np.ndarray, reference: Curve | PolylineIndex,
     """
     p = _as_points(points_mm)
     curve = reference.curve if isinstance(reference, PolylineIndex) else reference
+    seg, u = _search(p, reference, s_hint_mm, window_mm, budget_pairs)
+    return _result(curve, p, seg, u)
+
+
+def _search(p: np.ndarray, reference: Curve | PolylineIndex, s_hint_mm, window_mm,
+            budget_pairs: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest segment and u of points p: windowed or global (the arguments of project_to_polyline)."""
+    curve = reference.curve if isinstance(reference, PolylineIndex) else reference
     if curve.n_segments == 0:
         raise ValueError("project_to_polyline: the reference needs at least 2 vertices")
     if (s_hint_mm is None) != (window_mm is None):
@@ -365,15 +484,19 @@ def project_to_polyline(points_mm: np.ndarray, reference: Curve | PolylineIndex,
         hint = np.asarray(s_hint_mm, dtype=float).reshape(-1)
         if hint.size != len(p) or not window_mm >= 0.0:
             raise ValueError(f"s_hint_mm must have N = {len(p)} entries and window_mm must be >= 0")
-        seg, u = _window_search(curve, p, hint, float(window_mm), budget_pairs)
-    else:
-        index = reference if isinstance(reference, PolylineIndex) else PolylineIndex.build(curve)
-        seg, u = _tree_search(index, p, budget_pairs)
-    return _result(curve, p, seg, u)
+        return _window_search(curve, p, hint, float(window_mm), budget_pairs)
+    index = reference if isinstance(reference, PolylineIndex) else PolylineIndex.build(curve)
+    return _tree_search(index, p, budget_pairs)
 
 
-def _newton_refine(curve: Curve, p: np.ndarray, seg: np.ndarray, s0: np.ndarray) -> np.ndarray:
-    """Safeguarded Newton steps on g(s) = (C(s) − p)·C'(s) inside [s_{i−1}, s_{i+2}]."""
+def _newton_refine(curve: Curve, p: np.ndarray, seg: np.ndarray, s0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Safeguarded Newton steps on g(s) = (C(s) − p)·C'(s) inside [s_{i−1}, s_{i+2}] -> (s, C(s)).
+
+    The last step (below the tolerance) is taken as usual, and C there is extrapolated from the
+    step's C and C' when the step is below 1e-11 mm (an error below 1e-11·|C'⁺ − C'⁻| mm even at
+    a kink, ~δ²|C''| elsewhere), so the curve is evaluated 3 times per step, and once more only
+    at the points with a larger last step or that never converge.
+    """
     s_v = curve.s_mm
     n = s_v.size
     lo = s_v[np.maximum(seg - 1, 0)]
@@ -382,19 +505,34 @@ def _newton_refine(curve: Curve, p: np.ndarray, seg: np.ndarray, s0: np.ndarray)
     # (~4 eps |C| / step²) small; the first difference only moves the root by a negligible amount
     step = np.maximum(1e-3 * (s_v[seg + 1] - s_v[seg]), 1e-6 + 1e-12 * np.abs(s0))
     s = s0.copy()
+    foot = np.empty((s.size, 3))
     active = np.arange(s.size)
+    exact = []  # points whose C(s) is evaluated at the end
     for _ in range(_NEWTON_STEPS):
-        delta = _newton_step(curve, p[active], s[active], step[active])
-        s[active] = np.clip(s[active] - delta, lo[active], hi[active])
+        sa = s[active]
+        delta, c0, d1 = _newton_step(curve, p[active], sa, step[active])
+        s_new = np.clip(sa - delta, lo[active], hi[active])
+        s[active] = s_new
         # converged once the parameter moves by less than 1e-10 mm (a tenth of a nanometre)
-        active = active[np.abs(delta) > 1e-10 + 1e-13 * np.abs(s[active])]
+        done = np.abs(delta) <= 1e-10 + 1e-13 * np.abs(s_new)
+        moved = s_new - sa
+        taylor = done & (np.abs(moved) <= 1e-11)
+        foot[active[taylor]] = c0[taylor] + moved[taylor, None] * d1[taylor]
+        exact.append(active[done & ~taylor])
+        active = active[~done]
         if active.size == 0:
             break
-    return s
+    exact.append(active)
+    exact = np.concatenate(exact)
+    if exact.size:
+        foot[exact] = np.asarray(curve.evaluate(s[exact]), dtype=float).reshape(-1, 3)
+    return s, foot
 
 
-def _newton_step(curve: Curve, p: np.ndarray, s: np.ndarray, step: np.ndarray) -> np.ndarray:
-    """Newton step for g(s) = 0 with central-difference derivatives of ``curve.evaluate``."""
+def _newton_step(curve: Curve, p: np.ndarray, s: np.ndarray,
+                 step: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Newton step for g(s) = 0 with central-difference derivatives of ``curve.evaluate``
+    -> (step, C(s), C'(s))."""
     sm, sp = np.maximum(s - step, curve.s_mm[0]), np.minimum(s + step, curve.s_mm[-1])
     c0, cm, cp = (np.asarray(curve.evaluate(x), dtype=float).reshape(-1, 3) for x in (s, sm, sp))
     d1 = (cp - cm) / (sp - sm)[:, None]
@@ -409,7 +547,7 @@ def _newton_step(curve: Curve, p: np.ndarray, s: np.ndarray, step: np.ndarray) -
     # beyond the centre of curvature g' <= 0 (a distance maximum nearby): fall back to Gauss-Newton
     dg = np.where(dg > 1e-6 * gauss, dg, gauss)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(dg > 0.0, g / dg, 0.0)
+        return np.where(dg > 0.0, g / dg, 0.0), c0, d1
 
 
 def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
@@ -431,27 +569,31 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
         raise ValueError("project_to_curve: the reference Curve has no evaluate(s); "
                          "use project_to_polyline for a polyline reference")
     p = _as_points(points_mm)
-    first = project_to_polyline(p, reference, s_hint_mm=s_hint_mm, window_mm=window_mm,
-                                budget_pairs=budget_pairs)
-    seg = first.segment
+    seg, u = _search(p, reference, s_hint_mm, window_mm, budget_pairs)
+    s_v = curve.s_mm
+    s_poly = s_v[seg] + u * (s_v[seg + 1] - s_v[seg])
     out_d = np.empty(len(p))
     out_s = np.empty(len(p))
     out_f = np.empty((len(p), 3))
     chunk = max(1, budget_pairs)
     for lo in range(0, len(p), chunk):
         sl = slice(lo, lo + chunk)
-        s = _newton_refine(curve, p[sl], seg[sl], first.s_mm[sl])
-        foot = np.asarray(curve.evaluate(s), dtype=float).reshape(-1, 3)
-        cand_d = np.column_stack([np.linalg.norm(foot - p[sl], axis=1),
-                                  np.linalg.norm(curve.pos_mm[seg[sl]] - p[sl], axis=1),
-                                  np.linalg.norm(curve.pos_mm[seg[sl] + 1] - p[sl], axis=1)])
+        q, sg = p[sl], seg[sl]
+        s, foot = _newton_refine(curve, q, sg, s_poly[sl])
+        a, b = curve.pos_mm[sg], curve.pos_mm[sg + 1]
+        cand_d = np.sqrt(np.column_stack([_norm2(foot - q), _norm2(a - q), _norm2(b - q)]))
         j = np.argmin(cand_d, axis=1)
         rows = np.arange(len(j))
-        cand_s = np.column_stack([s, curve.s_mm[seg[sl]], curve.s_mm[seg[sl] + 1]])
+        cand_s = np.column_stack([s, s_v[sg], s_v[sg + 1]])
         out_d[sl], out_s[sl] = cand_d[rows, j], cand_s[rows, j]
-        out_f[sl] = np.where((j == 0)[:, None], foot,
-                             np.where((j == 1)[:, None], curve.pos_mm[seg[sl]], curve.pos_mm[seg[sl] + 1]))
-    return Projection(_readonly(out_d), _readonly(out_s), seg, _readonly(out_f), first.line)
+        out_f[sl] = np.where((j == 0)[:, None], foot, np.where((j == 1)[:, None], a, b))
+    return Projection(_readonly(out_d), _readonly(out_s), _readonly(seg), _readonly(out_f),
+                      _readonly(curve.segment_line[seg]))
+
+
+def _norm2(x: np.ndarray) -> np.ndarray:
+    """Squared Euclidean norms of the rows of x (N, 3)."""
+    return np.einsum("ij,ij->i", x, x)
 
 
 def project(points_mm: np.ndarray, reference: Curve | PolylineIndex, **kwargs) -> Projection:

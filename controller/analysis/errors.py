@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.analysis._arrays import lines_near, readonly, runs, weighted_percentile
-from controller.analysis.distance import Curve, PolylineIndex, project
+from controller.analysis.distance import Curve, PolylineIndex, Projection, project
 
 DEFAULT_N_ZONES = 5
 DEFAULT_MERGE_GAP_MM = 0.1
@@ -252,15 +252,28 @@ def deviation_profile(curve: Curve, reference: Curve, *, two_sided: bool = True,
     -------
     ErrorProfile
     """
+    return _deviation(curve, reference, two_sided, curve_index, reference_index)[0]
+
+
+def _deviation(curve: Curve, reference: Curve, two_sided: bool, curve_index: PolylineIndex | None,
+               reference_index: PolylineIndex | None) -> tuple[ErrorProfile, Projection | None]:
+    """:func:`deviation_profile` and the projection of the reference vertices on ``curve``."""
     fwd = project(curve.pos_mm, reference_index or reference)
     parts = [(curve.s_mm, fwd.distance_mm, curve.vertex_line, fwd.s_mm)]
+    back = None
     if two_sided:
         back = project(reference.pos_mm, curve_index or curve)
         parts.append((back.s_mm, back.distance_mm, back.line, reference.s_mm))
-    return _merge(parts)
+    return _merge(parts), back
 
 
-def interpolation_error(path: Curve, cam: Curve) -> ErrorProfile:
+def polyline(curve: Curve) -> Curve:
+    """``curve`` without its ``evaluate``: the polyline of its vertices."""
+    return Curve(curve.s_mm, curve.pos_mm, curve.segment_line, curve.vertex_line)
+
+
+def interpolation_error(path: Curve, cam: Curve, *, path_index: PolylineIndex | None = None,
+                        cam_index: PolylineIndex | None = None) -> ErrorProfile:
     """``Er``: controller path vs the CAM polyline, two-way, along the path's s.
 
     Parameters
@@ -270,8 +283,10 @@ def interpolation_error(path: Curve, cam: Curve) -> ErrorProfile:
         micron accuracy of the CAM-point → path distances).
     cam : Curve
         The CAM polyline of the programmed points (``Curve.from_points``).
+    path_index, cam_index : PolylineIndex, optional
+        Prebuilt indices of ``path`` and of ``polyline(cam)`` (to reuse them).
     """
-    return deviation_profile(path, Curve(cam.s_mm, cam.pos_mm, cam.segment_line, cam.vertex_line))
+    return deviation_profile(path, polyline(cam), curve_index=path_index, reference_index=cam_index)
 
 
 def compensation_change(original: Curve, compensated: Curve) -> ErrorProfile:
@@ -280,7 +295,8 @@ def compensation_change(original: Curve, compensated: Curve) -> ErrorProfile:
 
 
 def contour_error(act_mm: np.ndarray, commanded: Curve, s_cmd_mm: np.ndarray, line: np.ndarray, *,
-                  window_mm: float | None = None) -> ErrorProfile:
+                  window_mm: float | None = None,
+                  commanded_index: PolylineIndex | None = None) -> ErrorProfile:
     """Contour error: distance of each actual position to the commanded path.
 
     Parameters
@@ -297,10 +313,12 @@ def contour_error(act_mm: np.ndarray, commanded: Curve, s_cmd_mm: np.ndarray, li
     window_mm : float, optional
         Search only within ±window of the commanded s (the same place on the path); must exceed
         the lag along the path (v/Kv without feedforward).  Default: the whole path.
+    commanded_index : PolylineIndex, optional
+        Prebuilt index of ``commanded`` (to reuse it).
     """
     s_cmd = np.asarray(s_cmd_mm, dtype=float)
     hint = None if window_mm is None else s_cmd
-    proj = project(act_mm, commanded, s_hint_mm=hint, window_mm=window_mm)
+    proj = project(act_mm, commanded_index or commanded, s_hint_mm=hint, window_mm=window_mm)
     return ErrorProfile(s_cmd, proj.distance_mm, line, proj.s_mm)
 
 
@@ -322,8 +340,7 @@ def total_error(act_mm: np.ndarray, s_cmd_mm: np.ndarray, line: np.ndarray, cam:
         Also measure the CAM points against the actual polyline (corner cutting by the servo).
     """
     actual = Curve.from_samples(s_cmd_mm, act_mm, line)
-    return deviation_profile(actual, Curve(cam.s_mm, cam.pos_mm, cam.segment_line, cam.vertex_line),
-                             two_sided=two_sided)
+    return deviation_profile(actual, polyline(cam), two_sided=two_sided)
 
 
 @dataclass(frozen=True, slots=True)

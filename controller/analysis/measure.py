@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.analysis._arrays import readonly
-from controller.analysis.distance import Curve, project, project_to_polyline
+from controller.analysis.distance import Curve, PolylineIndex, Projection, project_to_polyline
 from controller.analysis.errors import (
-    ErrorProfile, FollowingError, contour_error, following_error, interpolation_error,
+    ErrorProfile, FollowingError, _deviation, contour_error, following_error, polyline,
 )
 from controller.analysis.slowdown import Slowdown, slowdown
 from controller.analysis.surface import (
@@ -178,14 +178,27 @@ def measure_run(run: RunArrays, *, path: Curve | None = None, cam: Curve | None 
     -------
     RunMeasures
     """
-    er = interpolation_error(path, cam) if path is not None and cam is not None else None
+    # one k-d tree per reference, shared by the measures against it (the CAM polyline: Er and the
+    # total error; the path: Er and the contour error), and the CAM points' feet on the path
+    # (Er's second half) reused as the total error's search hint
+    has_act = run.act_mm is not None
+    cam_line = polyline(cam) if cam is not None else None
+    cam_index = PolylineIndex.build(cam_line) if cam is not None and (path is not None or has_act) else None
+    path_index = PolylineIndex.build(path) if path is not None and (cam is not None or has_act) else None
+    er = cam_on_path = None
+    if path is not None and cam is not None:
+        er, cam_on_path = _deviation(path, cam_line, True, path_index, cam_index)
     contour = following = total = None
-    if run.act_mm is not None:
-        commanded = path if path is not None else Curve.from_samples(run.s_mm, run.pos_mm, run.line)
-        contour = contour_error(run.act_mm, commanded, run.s_mm, run.line, window_mm=contour_window_mm)
+    if has_act:
+        if path is not None:
+            contour = contour_error(run.act_mm, path, run.s_mm, run.line, window_mm=contour_window_mm,
+                                    commanded_index=path_index)
+        else:
+            commanded = Curve.from_samples(run.s_mm, run.pos_mm, run.line)
+            contour = contour_error(run.act_mm, commanded, run.s_mm, run.line, window_mm=contour_window_mm)
         following = following_error(run.pos_mm, run.act_mm, run.line)
         if cam is not None:
-            total = _total_error(run, cam, path, total_window_mm)
+            total = _total_error(run, cam_index, cam_on_path, total_window_mm)
     sd = slowdown(run.t_s, run.s_mm, run.feed_mm_s, run.feed_prog_mm_s, run.line, run.binding, run.names,
                   rapid=run.rapid, dwell_s=run.dwell_s)
     sp = surface_proxies(run.t_s, run.pos_mm, run.feed_mm_s, run.feed_prog_mm_s, binding=run.binding,
@@ -197,15 +210,16 @@ def measure_run(run: RunArrays, *, path: Curve | None = None, cam: Curve | None 
     return RunMeasures(er, contour, total, following, sd, sp, cc)
 
 
-def _total_error(run: RunArrays, cam: Curve, path: Curve | None, window_mm: float) -> ErrorProfile:
+def _total_error(run: RunArrays, cam_index: PolylineIndex, cam_on_path: Projection | None,
+                 window_mm: float) -> ErrorProfile:
     """Two-way actual vs CAM; the CAM → actual half searches near where the path passes each CAM
-    point (windowed on the commanded s), so no k-d tree over millions of actual samples is built."""
+    point (``cam_on_path``, windowed on the commanded s), so no k-d tree over millions of actual
+    samples is built."""
+    cam = cam_index.curve
     actual = Curve.from_samples(run.s_mm, run.act_mm, run.line)
-    polyline_cam = Curve(cam.s_mm, cam.pos_mm, cam.segment_line, cam.vertex_line)
-    fwd = project_to_polyline(run.act_mm, polyline_cam)
-    if path is not None:
-        hint = project(cam.pos_mm, path).s_mm
-        back = project_to_polyline(cam.pos_mm, actual, s_hint_mm=hint, window_mm=window_mm)
+    fwd = project_to_polyline(run.act_mm, cam_index)
+    if cam_on_path is not None:
+        back = project_to_polyline(cam.pos_mm, actual, s_hint_mm=cam_on_path.s_mm, window_mm=window_mm)
     else:
         back = project_to_polyline(cam.pos_mm, actual)
     s = np.concatenate([run.s_mm, back.s_mm])

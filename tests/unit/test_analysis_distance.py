@@ -147,3 +147,71 @@ def test_bad_inputs():
         Curve([1.0, 0.0], np.zeros((2, 3)), [0], [0, 0])
     with pytest.raises(ValueError, match="2 vertices"):
         project_to_polyline(np.zeros((1, 3)), Curve.from_points([[0, 0, 0]]))
+
+
+def brute_segments(q: np.ndarray, pts: np.ndarray, segments: np.ndarray) -> tuple[float, int]:
+    """Smallest distance of q to the given segments of pts and the first segment reaching it."""
+    a, d = pts[segments], pts[segments + 1] - pts[segments]
+    dd = np.einsum("jk,jk->j", d, d)
+    w = q - a
+    u = np.divide(np.einsum("jk,jk->j", w, d), dd, out=np.zeros_like(dd), where=dd > 1e-24)
+    w -= np.clip(u, 0, 1)[:, None] * d
+    dist2 = w[:, 0] * w[:, 0] + w[:, 1] * w[:, 1] + w[:, 2] * w[:, 2]
+    j = int(np.argmin(dist2))
+    return float(np.sqrt(dist2[j])), int(segments[j])
+
+
+def test_window_branch_and_bound_equals_brute_force_with_ties():
+    # short raster passes 0.05 mm apart: a ±3 mm window spans many runs of 16 segments, several
+    # passes are within reach, and repeated vertices (a standstill) make exactly equal distances
+    rng = np.random.default_rng(5)
+    x = np.linspace(0.0, 2.0, 41)
+    passes = [np.column_stack([x if k % 2 == 0 else x[::-1], np.full_like(x, 0.05 * k), 0 * x]) for k in range(12)]
+    pts = np.vstack(passes)
+    pts = np.insert(pts, 200, np.repeat(pts[200:201], 5, axis=0), axis=0)  # 5 repeats of one vertex
+    curve = Curve.from_points(pts)
+    k = rng.integers(0, len(pts), 3000)
+    q = pts[k] + rng.normal(0.0, 0.03, (3000, 3)) * [1.0, 1.0, 0.2]
+    q[:50] = pts[200]  # exactly on the repeated vertex
+    hint = curve.s_mm[k] + rng.normal(0.0, 0.5, 3000)
+    hint[:50] = curve.s_mm[200]
+    window = 3.0
+    proj = project_to_polyline(q, curve, s_hint_mm=hint, window_mm=window)
+    s = curve.s_mm
+    for i in range(len(q)):
+        ok = np.flatnonzero((s[1:] >= hint[i] - window) & (s[:-1] <= hint[i] + window))
+        if ok.size == 0:
+            ok = np.array([np.clip(np.searchsorted(s[1:], hint[i] - window), 0, len(s) - 2)])
+        want, seg = brute_segments(q[i], pts, ok)
+        assert abs(proj.distance_mm[i] - want) < 1e-12
+        assert proj.segment[i] == seg  # the lowest segment index among equal distances
+    assert np.all(proj.segment[:50] == proj.segment[0])
+
+
+def test_bounded_first_query_and_its_fallback_are_exact():
+    # the first tree query only sees midpoints within 2 half_max; points farther from the
+    # polyline than half_max (and points in a dense bundle) go to the unbounded rounds
+    rng = np.random.default_rng(6)
+    t = np.linspace(0.0, 6 * np.pi, 3001)
+    pts = np.column_stack([20 * np.cos(t), 20 * np.sin(t), 0.02 * t])  # 3 turns 0.12 mm apart in z
+    curve = Curve.from_points(pts)
+    index = PolylineIndex.build(curve)
+    half = index.half_max_mm
+    k = rng.integers(0, 3000, 4000)
+    offset = np.repeat([0.0, 0.3 * half, 0.99 * half, 1.01 * half, 3.0 * half, 40.0], 4000 // 6 + 1)[:4000]
+    direction = rng.normal(size=(4000, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    q = pts[k] + offset[:, None] * direction
+    proj = project_to_polyline(q, index, budget_pairs=5000)
+    everything = np.arange(len(pts) - 1)
+    brute = np.array([brute_segments(q[i], pts, everything)[0] for i in range(len(q))])
+    assert np.max(np.abs(proj.distance_mm - brute)) < 1e-12
+
+
+def test_curve_foot_is_the_curve_at_the_reported_s():
+    # the last Newton step's C(s) is extrapolated, not evaluated: it must still be C(s)
+    curve = circle_curve(10.0, 200)
+    rng = np.random.default_rng(7)
+    p = rng.uniform(-16, 16, (20_000, 3)) * (1, 1, 0.2)
+    proj = project_to_curve(p, curve)
+    assert np.max(np.linalg.norm(proj.foot_mm - curve.evaluate(proj.s_mm), axis=1)) < 1e-11

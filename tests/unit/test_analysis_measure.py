@@ -98,3 +98,33 @@ def test_run_figures(tmp_path):
     out = write_report(tmp_path / "report.html", "circle", {"metrics": comparison_table([m.summary()], ["circle"])},
                        figures, {"cycle_s": DT}, "pytest", "0")
     assert out.read_text().count("<img ") == 4
+
+
+def test_measure_run_shares_its_indices_without_changing_the_measures():
+    # measure_run builds one k-d tree per reference and reuses the CAM points' feet on the path:
+    # the profiles must be those of the separate calls
+    from controller.analysis.distance import project, project_to_polyline
+    from controller.analysis.errors import contour_error, interpolation_error
+
+    run = run_on_circle()
+    rng = np.random.default_rng(8)
+    act = run.act_mm + rng.normal(0.0, 0.002, run.act_mm.shape)
+    run = RunArrays(run.t_s, run.s_mm, run.pos_mm, run.feed_mm_s, run.line, act_mm=act,
+                    feed_prog_mm_s=run.feed_prog_mm_s, binding=run.binding, names=NAMES)
+    s_path = np.linspace(0.0, 2 * np.pi * R_MM, 3001)
+    path = Curve.from_samples(s_path, on_circle(R_MM, s_path), 1 + (s_path // 1.0).astype(int),
+                              lambda s: on_circle(R_MM, s))
+    theta = np.linspace(0.0, 2 * np.pi, 145)
+    cam = Curve.from_points(on_circle(R_MM, theta * R_MM) + [0.0, 0.0, 0.001], np.arange(145))
+    m = measure_run(run, path=path, cam=cam)
+    er = interpolation_error(path, cam)
+    contour = contour_error(run.act_mm, path, run.s_mm, run.line)
+    polyline_cam = Curve(cam.s_mm, cam.pos_mm, cam.segment_line, cam.vertex_line)
+    fwd = project_to_polyline(run.act_mm, polyline_cam)
+    back = project_to_polyline(cam.pos_mm, Curve.from_samples(run.s_mm, act, run.line),
+                               s_hint_mm=project(cam.pos_mm, path).s_mm, window_mm=5.0)
+    for got, want in ((m.interpolation, er), (m.contour, contour)):
+        for name in ("s_mm", "error_mm", "line", "ref_s_mm"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+    np.testing.assert_array_equal(np.sort(m.total.error_mm), np.sort(np.r_[fwd.distance_mm, back.distance_mm]))
+    assert m.total.error_mm.size == run.t_s.size + cam.s_mm.size
