@@ -103,19 +103,19 @@ class Geometry:
         self.length_mm = np.asarray(length_mm, float)
         self.lines, self.arcs, self.curves = lines, arcs, curves
         # per element and coordinate, the line's start and direction (0 for other elements),
-        # so lines evaluate on every point of a call without selecting them; and per family
-        # the number of its elements before each element (which families a sorted call hits)
+        # so lines evaluate on every point of a call without selecting them
         is_line = self.family == LINE
         line_members = self.member[is_line]
         self._line_start = np.zeros((3, len(self.family)))
         self._line_dir = np.zeros((3, len(self.family)))
         self._line_start[:, is_line] = lines.start_mm[line_members].T
         self._line_dir[:, is_line] = lines.direction[line_members].T
-        self._before = np.zeros((3, len(self.family) + 1), np.intp)
-        for code in (LINE, ARC, CURVE):
-            np.cumsum(self.family == code, out=self._before[code, 1:])
+        # the last element of the run of same-family elements that each element is in, so a
+        # sorted call from e0 to e1 is within one family if e1 <= run_end[e0]
+        ends = np.r_[np.flatnonzero(np.diff(self.family)), len(self.family) - 1].astype(np.intp)
+        self._run_end = ends[np.searchsorted(ends, np.arange(len(self.family)))]
         freeze(self.family, self.member, self.s_start_mm, self.length_mm, self._line_start,
-               self._line_dir, self._before)
+               self._line_dir, self._run_end)
 
     @property
     def n_elements(self) -> int:
@@ -136,13 +136,18 @@ class Geometry:
                  sorted_input: bool = False) -> list[np.ndarray]:
         """[pos, T, K, Q][:order + 1] at local arc length ``s_local_mm`` of elements ``element``.
 
-        ``sorted_input=True``: ``element`` is non-decreasing (the families a call hits are then
-        known from its first and last element, and spline points need no sort).
+        Non-decreasing ``element`` (``sorted_input=True`` promises it, else it is checked: one
+        pass over ints) tells from its first and last element whether a call stays within one
+        family (no masks then), and its spline points need no sort.
         """
         n = len(element)
-        hits = self._before[:, element[-1] + 1] - self._before[:, element[0]] if sorted_input and n else None
-        if hits is not None and np.count_nonzero(hits) == 1:  # a sorted call within one family
-            only = int(np.flatnonzero(hits)[0])
+        if n == 0:
+            return [np.empty((0, 3)) for _ in range(order + 1)]
+        e0, e1 = int(element[0]), int(element[-1])
+        if not sorted_input:
+            sorted_input = e0 <= e1 and bool((element[1:] >= element[:-1]).all())
+        if sorted_input and e1 <= self._run_end[e0]:  # a sorted call within one family
+            only = int(self.family[e0])
             if only == ARC:
                 return self.arcs.evaluate(self.member.take(element), s_local_mm, order)
             with_lines = only == LINE

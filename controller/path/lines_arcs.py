@@ -222,6 +222,26 @@ class LineFamily:
         return out
 
 
+_ROWS = ("phi", "dr", "r0", "theta0", "ca", "cb", "n0", "dn", "length", "sigma0", "sigma1", "c",
+         "spiral", "iterate")  # rows of ArcFamily._table
+(_PHI, _DR, _R0, _THETA0, _CA, _CB, _N0, _DN, _LENGTH, _SIGMA0, _SIGMA1, _C, _SPIRAL,
+ _ITERATE) = range(len(_ROWS))
+
+
+def _newton(uu, target, length, cols):
+    """Newton on spiral_s_of_u(u, *cols) = target until within 1e-13·L + 1e-12 mm, plus one step."""
+    tol = 1e-13 * length + 1e-12
+    for _ in range(30):
+        s, sigma = spiral_s_of_u(uu, *cols)
+        f = s - target
+        done = np.all(np.abs(f) <= tol)
+        uu = uu - f / sigma  # the last step too: u to rounding
+        np.minimum(np.maximum(uu, 0.0, out=uu), 1.0, out=uu)
+        if done:
+            break
+    return uu
+
+
 class ArcFamily:
     """All arcs of a path, evaluated together (closed form, vectorised across arcs)."""
 
@@ -250,32 +270,42 @@ class ArcFamily:
             e0 = (self.sweep * self.dr) ** 2 * self._c / sig_min**3 / 8.0
             e1 = sig_max * np.abs(self.sweep * self.dr) * e0**2 / (2.0 * sig_min**3)
         self._iterate = self.spiral & ~(e1 <= 1e-16 * self.length_mm)
-        self._n_spiral, self._n_iterate = int(self.spiral.sum()), int(self._iterate.sum())
+        self._n_iterate = int(self._iterate.sum())
         planes = np.unique(self.axes, axis=0)
         self._plane = tuple(int(k) for k in planes[0]) if len(planes) == 1 else None  # shared axes
+        # everything a point needs, one row per quantity: one gather per call (see _ROWS)
+        self._table = np.stack([self.sweep, self.dr, self.r0, self.theta0, self.ca, self.cb, self.n0,
+                                self.dn, self.length_mm, self._sigma0, self._sigma1, self._c,
+                                self.spiral, self._iterate]).reshape(len(_ROWS), -1)
         freeze(self.axes, self.ca, self.cb, self.theta0, self.sweep, self.r0, self.dr, self.n0,
-               self.dn, self.length_mm, self.spiral, self._c, self._sigma0, self._sigma1, self._iterate)
+               self.dn, self.length_mm, self.spiral, self._c, self._sigma0, self._sigma1, self._iterate,
+               self._table)
 
     def _speed(self, idx: np.ndarray, u: np.ndarray) -> np.ndarray:
         rho = self.r0[idx] + self.dr[idx] * u
         return np.sqrt(self.dr[idx] ** 2 + (rho * self.sweep[idx]) ** 2 + self.dn[idx] ** 2)
 
-    def _spiral_columns(self, idx: np.ndarray):
-        return self._sigma0[idx], self.sweep[idx], self.dr[idx], self.r0[idx], self._c[idx]
+    def _rows(self, idx: np.ndarray) -> np.ndarray:
+        return self._table.take(idx, axis=1)
 
-    def _select(self, flags: np.ndarray, count: int, idx: np.ndarray):
-        """Rows of ``idx`` whose arc has ``flags`` (``count`` arcs of the family have it)."""
-        if count == 0:
+    @staticmethod
+    def _spiral_rows(tab: np.ndarray):
+        """The points of a gathered table that lie on spirals (None: none; a slice: all)."""
+        spiral = tab[_SPIRAL] != 0.0
+        n_sp = int(np.count_nonzero(spiral))
+        if n_sp == 0:
             return None
-        return slice(None) if count == len(flags) else np.flatnonzero(flags[idx])
+        return slice(None) if n_sp == len(spiral) else np.flatnonzero(spiral)
 
     def s_of_u(self, idx: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Arc length from the start of arcs ``idx`` to sweep fraction ``u``, mm (closed form)."""
+        tab = self._rows(idx)
         u = np.asarray(u, dtype=float)
-        s = self.length_mm[idx] * u
-        sp = self._select(self.spiral, self._n_spiral, idx)
+        s = tab[_LENGTH] * u
+        sp = self._spiral_rows(tab)
         if sp is not None:
-            s[sp] = spiral_s_of_u(u[sp], *self._spiral_columns(idx[sp]))[0]
+            t = tab[:, sp]
+            s[sp] = spiral_s_of_u(u[sp], t[_SIGMA0], t[_PHI], t[_DR], t[_R0], t[_C])[0]
         return s
 
     def s_of_u_quadrature(self, idx: np.ndarray, u: np.ndarray, n_nodes: int = 8) -> np.ndarray:
@@ -290,40 +320,30 @@ class ArcFamily:
         on the closed-form s(u), which is exact to rounding when dr ≪ r (see ``__init__``);
         other spirals iterate until |s(u) − s| ≤ 1e-13·L + 1e-12 mm, and take one more step.
         """
-        length = self.length_mm[idx]
-        u = s_mm / length
+        return self._u_of_s(self._rows(idx), s_mm)
+
+    def _u_of_s(self, tab: np.ndarray, s_mm: np.ndarray) -> np.ndarray:
+        u = s_mm / tab[_LENGTH]
         np.minimum(np.maximum(u, 0.0, out=u), 1.0, out=u)
-        sp = self._select(self.spiral, self._n_spiral, idx)
+        sp = self._spiral_rows(tab)
         if sp is None:
             return u
-        ii, target = idx[sp], s_mm[sp]
-        cols = self._spiral_columns(ii)
-        sig0 = cols[0]
-        disc = sig0 * sig0 + 2.0 * (self._sigma1[ii] - sig0) * target
+        t, target = tab[:, sp], s_mm[sp]
+        sig0, phi, dr, r0, c = t[_SIGMA0], t[_PHI], t[_DR], t[_R0], t[_C]
+        disc = sig0 * sig0 + 2.0 * (t[_SIGMA1] - sig0) * target
         uu = 2.0 * target / (sig0 + np.sqrt(np.maximum(disc, 0.0, out=disc)))
-        s, sigma = spiral_s_of_u(np.minimum(np.maximum(uu, 0.0, out=uu), 1.0, out=uu), *cols)
+        s, sigma = spiral_s_of_u(np.minimum(np.maximum(uu, 0.0, out=uu), 1.0, out=uu), sig0, phi, dr, r0, c)
         uu -= (s - target) / sigma
         np.minimum(np.maximum(uu, 0.0, out=uu), 1.0, out=uu)
         if self._n_iterate:
-            it = slice(None) if self._n_iterate == len(self.spiral) else np.flatnonzero(self._iterate[ii])
-            if isinstance(it, slice) or it.size:
-                uu[it] = self._newton(ii[it], target[it], uu[it], length[sp][it])
-        uu[target >= length[sp]] = 1.0  # the end point exactly
+            it = np.flatnonzero(t[_ITERATE])
+            if it.size:
+                tt = t[:, it]
+                uu[it] = _newton(uu[it], target[it], tt[_LENGTH],
+                                 (tt[_SIGMA0], tt[_PHI], tt[_DR], tt[_R0], tt[_C]))
+        uu[target >= t[_LENGTH]] = 1.0  # the end point exactly
         u[sp] = uu
         return u
-
-    def _newton(self, ii, target, uu, length):
-        cols = self._spiral_columns(ii)
-        tol = 1e-13 * length + 1e-12
-        for _ in range(30):
-            s, sigma = spiral_s_of_u(uu, *cols)
-            f = s - target
-            done = np.all(np.abs(f) <= tol)
-            uu = uu - f / sigma  # the last step too: u to rounding
-            np.minimum(np.maximum(uu, 0.0, out=uu), 1.0, out=uu)
-            if done:
-                break
-        return uu
 
     def _place(self, idx: np.ndarray, va, vb, vn) -> np.ndarray:
         """(N, 3) vectors from their (first, second, normal) plane components."""
@@ -338,22 +358,26 @@ class ArcFamily:
 
     def derivatives(self, idx: np.ndarray, u: np.ndarray, order: int) -> list[np.ndarray]:
         """[r, r1, r2, r3][:order + 1] with respect to the sweep fraction u, each (N, 3)."""
-        phi, dr = self.sweep[idx], self.dr[idx]
-        rho = self.r0[idx] + dr * u
-        theta = self.theta0[idx] + phi * u
+        return self._derivatives(idx, self._rows(idx), u, order)
+
+    def _derivatives(self, idx, tab, u, order):
+        phi, dr, dn = tab[_PHI], tab[_DR], tab[_DN]
+        rho = tab[_R0] + dr * u
+        theta = tab[_THETA0] + phi * u
         c, s = np.cos(theta), np.sin(theta)
-        out = [self._place(idx, rho * c + self.ca[idx], rho * s + self.cb[idx], self.n0[idx] + self.dn[idx] * u)]
+        out = [self._place(idx, rho * c + tab[_CA], rho * s + tab[_CB], tab[_N0] + dn * u)]
         # in-plane vectors as (first, second) coefficients of e = (c, s) and e_perp = (-s, c)
         for k in range(1, order + 1):
             along_e, along_perp = [(dr, rho * phi), (-rho * phi**2, 2 * dr * phi),
                                    (-3 * dr * phi**2, -rho * phi**3)][k - 1]
-            vn = self.dn[idx] if k == 1 else 0.0
+            vn = dn if k == 1 else 0.0
             out.append(self._place(idx, along_e * c - along_perp * s, along_e * s + along_perp * c, vn))
         return out
 
     def evaluate(self, idx: np.ndarray, s_mm: np.ndarray, order: int) -> list[np.ndarray]:
         """[pos, T, K, Q][:order + 1] at local arc length ``s_mm`` of arcs ``idx``."""
-        d = self.derivatives(idx, self.u_of_s(idx, s_mm), order)
+        tab = self._rows(idx)
+        d = self._derivatives(idx, tab, self._u_of_s(tab, s_mm), order)
         return [d[0]] + s_derivatives(d, order)
 
     def extreme_points(self) -> np.ndarray:
