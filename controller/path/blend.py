@@ -30,9 +30,10 @@ G642 / G645 (also CYCLE832 and LinuxCNC ``G64 P``): tolerance
 G641: distance
     The blend starts ``ADIS=`` (``Modal.rounding_distance_mm``) before the corner and
     ends ADIS after it: d1 + d2 = ADIS.  Without a programmed ADIS vcnc uses the
-    machine rounding tolerance as ε, as for G642 (a vcnc choice; Siemens' manual
-    says a missing ADIS means 0, i.e. G64 behaviour).  ADIS=0 or CTOL=0 means no
-    rounding (the corner runs as G64 with the knee rule).
+    machine rounding tolerance as ε, as for G642 (a vcnc choice; the real controller
+    may treat a missing ADIS as 0, i.e. G64 behaviour: not verified against the
+    Programming Manual).  ADIS=0 or CTOL=0 means no rounding (the corner runs as G64
+    with the knee rule).
 Length limit
     d1 + d2 ≤ half of the shorter adjacent line (d2 ≤ min(l1, l2)/(2(1+r)), DOMAIN.md
     §2), so two blends on one line never overlap and the line never runs backwards.
@@ -54,7 +55,11 @@ The blend element is a spline element (``CurveSegment`` of a ``PiecewiseCurve`` 
 by :class:`scipy.interpolate.BSpline`, kind code 2 = "bspline" in
 :data:`~controller.path.path.KIND_NAMES`) that belongs to the block ending at the corner:
 its s range is the end of that block, so ``Path.line_at``, ``block_at`` and ``feed_at``
-name that block's NC line and feed, and the next block begins where the blend ends.
+name that block's NC line and feed, and the next block begins where the blend ends.  All
+blends of a path share one curve (blend k on u ∈ [k, k+1]) and one arc-length table
+(:func:`blend_segments`), so N blends cost a few vectorised passes.  The builder also adds
+each blend start to ``Path.owner_s_mm`` (same block), so ``Path.sample_s`` samples it: the
+planner grid never looks between two samples that are both on straight lines.
 """
 
 from __future__ import annotations
