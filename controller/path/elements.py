@@ -84,6 +84,14 @@ def sorted_lookup(starts: np.ndarray, s: np.ndarray, sorted_input: bool = False)
     return np.cumsum(k, out=k)
 
 
+def _into(out: list[np.ndarray] | None, values: list[np.ndarray]) -> list[np.ndarray]:
+    if out is None:
+        return values
+    for o, v in zip(out, values):
+        o[...] = v
+    return out
+
+
 class Geometry:
     """All elements of a path: per element its family, index in the family, start and length.
 
@@ -133,32 +141,34 @@ class Geometry:
         return sorted_lookup(self.s_start_mm, s, sorted_input)
 
     def evaluate(self, element: np.ndarray, s_local_mm: np.ndarray, order: int,
-                 sorted_input: bool = False) -> list[np.ndarray]:
+                 sorted_input: bool = False, out: list[np.ndarray] | None = None) -> list[np.ndarray]:
         """[pos, T, K, Q][:order + 1] at local arc length ``s_local_mm`` of elements ``element``.
 
         Non-decreasing ``element`` (``sorted_input=True`` promises it, else it is checked: one
         pass over ints) tells from its first and last element whether a call stays within one
-        family (no masks then), and its spline points need no sort.
+        family (no masks then), and its spline points need no sort.  ``out``: order + 1 arrays
+        (N, 3) to write the result into (and return).
         """
         n = len(element)
         if n == 0:
-            return [np.empty((0, 3)) for _ in range(order + 1)]
+            return [np.empty((0, 3)) for _ in range(order + 1)] if out is None else out
         e0, e1 = int(element[0]), int(element[-1])
         if not sorted_input:
             sorted_input = e0 <= e1 and bool((element[1:] >= element[:-1]).all())
         if sorted_input and e1 <= self._run_end[e0]:  # a sorted call within one family
             only = int(self.family[e0])
             if only == ARC:
-                return self.arcs.evaluate(self.member.take(element), s_local_mm, order)
+                return _into(out, self.arcs.evaluate(self.member.take(element), s_local_mm, order))
             with_lines = only == LINE
             arc_sel, curve_sel = None, (np.arange(n) if only == CURVE else None)
         else:
             fam = self.family.take(element)
             arc_sel, curve_sel = np.flatnonzero(fam == ARC), np.flatnonzero(fam == CURVE)
             if arc_sel.size == n:
-                return self.arcs.evaluate(self.member.take(element), s_local_mm, order)
+                return _into(out, self.arcs.evaluate(self.member.take(element), s_local_mm, order))
             with_lines = arc_sel.size + curve_sel.size < n
-        out = [np.empty((n, 3)) for _ in range(order + 1)]
+        if out is None:
+            out = [np.empty((n, 3)) for _ in range(order + 1)]
         if with_lines:  # on every point (0 off lines): the other families overwrite theirs
             for j in range(3):
                 direction = self._line_dir[j].take(element)

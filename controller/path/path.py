@@ -259,9 +259,8 @@ class Path:
             return tuple(geo.evaluate(e, local, order, sorted_input))
         out = tuple(np.empty((len(s), 3)) for _ in range(order + 1))
         for i in range(0, len(s), EVAL_CHUNK):  # chunks keep the temporaries in cache
-            part = geo.evaluate(e[i : i + EVAL_CHUNK], local[i : i + EVAL_CHUNK], order, sorted_input)
-            for o, p in zip(out, part):
-                o[i : i + EVAL_CHUNK] = p
+            j = i + EVAL_CHUNK
+            geo.evaluate(e[i:j], local[i:j], order, sorted_input, out=[o[i:j] for o in out])
         return out
 
     def element_at(self, s_mm: np.ndarray, *, sorted_input: bool = False) -> np.ndarray:

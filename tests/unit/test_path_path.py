@@ -258,3 +258,18 @@ def test_sorted_lookup_with_repeated_starts():
         expected = np.clip(np.searchsorted(starts, s, side="right") - 1, 0, len(starts) - 1)
         np.testing.assert_array_equal(sorted_lookup(starts, s, sorted_input=True), expected)
         np.testing.assert_array_equal(sorted_lookup(starts, s), expected)
+
+
+def test_long_calls_are_chunked_without_changing_the_numbers():
+    from controller.path.path import EVAL_CHUNK
+
+    path = _long_mixed(5)
+    rng = np.random.default_rng(5)
+    s = _sorted_s(path, rng, 2 * EVAL_CHUNK + 1000)
+    for sorted_input in (False, True):
+        full = path.evaluate(s, 3, sorted_input=sorted_input)
+        for k, part in enumerate(zip(*[path.evaluate(s[i : i + 9000], 3) for i in range(0, len(s), 9000)])):
+            np.testing.assert_array_equal(full[k], np.concatenate(part))
+    perm = rng.permutation(len(s))
+    for a, b in zip(path.evaluate(s[perm], 3), full):
+        np.testing.assert_allclose(a, b[perm], rtol=0, atol=1e-12)
