@@ -106,6 +106,8 @@ def path_samples(path: Path, machine: MachineModel,
     events = path.events
     joints = path.joint_table if hasattr(path, "joint_table") else None
     extra = [e.s_mm for e in events]
+    if joints is not None:  # every joint is a sample (a short element between two samples is seen)
+        extra.extend(joints.s_mm.tolist())
     s = np.unique(np.concatenate([path.sample_s(step_mm), np.asarray(extra, dtype=float)]))
     s = s[(s >= 0.0) & (s <= path.length_mm)]
     s = _planner_grid(path, s, machine)

@@ -186,6 +186,12 @@ class AxisLimits:
     max_jerk_mm_s3: float = _field("mm/s³", "max axis jerk (MD32431 MAX_AX_JERK)")
     min_mm: float = _field("mm", "lower software limit")
     max_mm: float = _field("mm", "upper software limit")
+    transition_jerk_mm_s3: float | None = _field(
+        "mm/s³",
+        "axis jerk allowed at curvature jumps, e.g. line -> arc (MD32432 PATH_TRANS_JERK_LIM): "
+        "the speed there is capped to v²·|ΔK| <= J·T_ipo; absent = no cap, not judged",
+        None,
+    )
 
     def __post_init__(self) -> None:
         if not self.min_mm < self.max_mm:
@@ -450,6 +456,7 @@ def _read_axis(t: Table) -> AxisLimits:
         max_jerk_mm_s3=t.float("max_jerk_mm_s3", above=0.0),
         min_mm=t.float("min_mm"),
         max_mm=t.float("max_mm"),
+        transition_jerk_mm_s3=t.float("transition_jerk_mm_s3", None, above=0.0),
     )
     t.finish()
     return t.construct(AxisLimits, **values)

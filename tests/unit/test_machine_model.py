@@ -422,7 +422,7 @@ override_values = st.one_of(
 @settings(max_examples=300, deadline=None, derandomize=True)
 @given(st.lists(st.tuples(st.sampled_from(NUMERIC_KEYS), override_values), min_size=1, max_size=3))
 def test_random_numeric_overrides_load_or_raise_machine_config_error(pairs):
-    assert len(NUMERIC_KEYS) == 11 + 3 * 5 + 3 * 4
+    assert len(NUMERIC_KEYS) == 12 + 3 * 6 + 3 * 4
     overrides = [f"{key}={value}" for key, value in pairs]
     try:
         m = load_machine("kx10", overrides)
