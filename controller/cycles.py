@@ -88,6 +88,14 @@ def contour_error_first_order(velocity_mm_s: np.ndarray, error_mm: np.ndarray) -
     return np.sqrt(np.maximum(total2 - along2, 0.0))
 
 
+_FIELDS = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
+
+
+def _rows(rows: Trajectory, which: slice) -> Trajectory:
+    """A copy of some rows of a Trajectory."""
+    return Trajectory(rows.cycle_s, *(getattr(rows, k)[which].copy() for k in _FIELDS))
+
+
 def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecker,
                programmed_feed: Callable[[np.ndarray], np.ndarray],
                feedforward: Callable[[np.ndarray], np.ndarray] | None = None,
@@ -139,15 +147,20 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
         below90 += int(np.count_nonzero(move & (feed < 0.9 * prog)))
         if on_chunk is not None:
             on_chunk(rows, rows.pos_mm - error)
-        lo = chunk.start
-        pick = np.arange((-lo) % stride, rows.t_s.size, stride)
-        if stride > 1 and lo + rows.t_s.size == n and (pick.size == 0 or pick[-1] != rows.t_s.size - 1):
-            pick = np.append(pick, rows.t_s.size - 1)  # the last row (at rest at the end) is kept
-        names = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
-        kept_traj.append(rows if stride == 1 else
-                         Trajectory(rows.cycle_s, *(getattr(rows, k)[pick] for k in names)))
-        kept_err.append(error.copy() if stride == 1 else error[pick])
-        kept_contour.append(contour if stride == 1 else contour[pick])
+        if stride == 1:
+            kept_traj.append(rows)
+            kept_err.append(error.copy())
+            kept_contour.append(contour)
+        else:  # rows start, start + stride, … of the whole stream (copies: the chunk is freed)
+            first = (-chunk.start) % stride
+            kept_traj.append(_rows(rows, slice(first, None, stride)))
+            kept_err.append(error[first::stride].copy())
+            kept_contour.append(contour[first::stride].copy())
+            if chunk.start + rows.t_s.size == n and (rows.t_s.size - 1 - first) % stride:
+                last = slice(rows.t_s.size - 1, None)  # the last row (at rest at the end) is kept
+                kept_traj.append(_rows(rows, last))
+                kept_err.append(error[last].copy())
+                kept_contour.append(contour[last].copy())
         last = rows
     traj = concatenate(kept_traj)
     error = np.concatenate(kept_err)

@@ -341,7 +341,13 @@ def _lookup(starts: np.ndarray, x: np.ndarray, sorted_input: bool) -> np.ndarray
         return np.searchsorted(starts, x, side="right") - 1
     lo = max(int(np.searchsorted(starts, x[0], side="right")) - 1, 0)
     hi = int(np.searchsorted(starts, x[-1], side="right"))
-    return np.searchsorted(starts[lo:hi], x, side="right") - 1 + lo
+    if 8 * (hi - lo) > x.size:
+        return np.searchsorted(starts[lo:hi], x, side="right") - 1 + lo
+    # fewer starts than points: find each start among the points and repeat the indices
+    # (O(n), no per-point search); points before starts[lo] get lo − 1, as searchsorted would
+    first = np.searchsorted(x, starts[lo:hi], side="left")
+    counts = np.diff(np.concatenate([[0], first, [x.size]]))
+    return np.repeat(np.arange(lo - 1, hi, dtype=np.intp), counts)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
