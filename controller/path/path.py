@@ -213,6 +213,8 @@ class Path:
         if not s.size:
             return s
         slack = 1e-9 * (1.0 + self.length_mm)
+        if sorted_input and not (s[1:] >= s[:-1]).all():  # one cheap pass; NaN fails it too
+            raise ValueError("sorted_input=True but s is not non-decreasing (or has NaN)")
         lo, hi = (s[0], s[-1]) if sorted_input else (s.min(), s.max())  # NaN: min/max are NaN
         if not (lo >= -slack and hi <= self.length_mm + slack):
             raise ValueError(
@@ -232,11 +234,10 @@ class Path:
         order : int, 0..3
             Number of derivatives to return.
         sorted_input : bool
-            The caller guarantees that ``s_mm`` is non-decreasing (as the IPO cycles of the
-            interpolator are).  Then only s[0] and s[-1] are range-checked and the elements are
-            looked up among those between s[0] and s[-1] (a merge instead of a binary search
-            per point); the result is the same as without it.  With unsorted s the result is
-            wrong: do not set it unless the order is guaranteed.
+            ``s_mm`` is non-decreasing (as the interpolator's IPO cycles are): the elements
+            are then looked up among those between s[0] and s[-1] only (a merge instead of a
+            binary search per point).  The result is exactly the same as without it; the
+            order is checked (one comparison pass) and ValueError is raised if it does not hold.
 
         Returns
         -------
@@ -312,7 +313,7 @@ class Path:
         path end is the last one.
         """
         s = self.sample_s(step_mm)
-        return s, self.evaluate(s, 0)[0], self.line_at(s)
+        return s, self.evaluate(s, 0, sorted_input=True)[0], self.line_at(s, sorted_input=True)
 
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         """(min_mm (3,), max_mm (3,)) of the path (exact for lines and circles, refined for splines)."""

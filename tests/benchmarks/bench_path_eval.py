@@ -7,7 +7,7 @@ Builds the path of ``program`` (default ``linuxcnc/stellabee1.ngc``, kx10 settin
 * order 0 on ``--points`` non-decreasing s (variable steps, some standstills, every
   element start hit exactly a few times), in chunks of 65,536 like the interpolator, with the
   default lookup and (when ``Path.evaluate`` has it) ``sorted_input=True``;
-* order 3 on a 0.25 mm grid (the planner's samples), one call;
+* order 3 on a 0.25 mm grid (the planner's samples), one call, also with ``sorted_input=True``;
 * order 0 in one small call per arc (points every L/400,000 along it, as ``simulate.cam_points``
   samples the programmed arcs): the cost per call.
 
@@ -95,7 +95,11 @@ def main() -> None:
         print(f"  sorted_input vs default: max |Δpos| = {np.max(np.abs(buf - pos0)):.3g} mm")
     cpu, wall, d3 = timed(lambda: path.evaluate(grid, 3), r)
     print(f"| order 3, {len(grid):,} s on a {args.grid_mm} mm grid, one call | "
-          f"{cpu:.2f} s CPU | {wall:.2f} s wall |")
+          f"{cpu:.3f} s CPU | {wall:.3f} s wall |")
+    if has_kw:
+        cpu, wall, d3s = timed(lambda: path.evaluate(grid, 3, sorted_input=True), r)
+        print(f"| same, `sorted_input=True` | {cpu:.3f} s CPU | {wall:.3f} s wall |")
+        assert all(np.array_equal(a, b) for a, b in zip(d3, d3s)), "sorted_input changed order 3"
 
     arc_el = np.flatnonzero(geo.family == 1)
     step = path.length_mm / 400_000

@@ -246,6 +246,10 @@ def test_sorted_input_gives_the_same_lookup_and_geometry(seed):
         path.evaluate(np.array([0.0, path.length_mm + 1e-3]), 0, sorted_input=True)
     with pytest.raises(ValueError):
         path.evaluate(np.array([-1e-3, 1.0]), 0, sorted_input=True)
+    for bad in (np.array([1.0, 0.5, 2.0]), np.array([0.0, np.nan, 2.0])):  # the promise is checked
+        for name in ("evaluate", "element_at", "block_at", "line_at", "feed_at", "rapid_at"):
+            with pytest.raises(ValueError, match="sorted_input"):
+                getattr(path, name)(bad, sorted_input=True)
 
 
 def test_sorted_lookup_with_repeated_starts():
