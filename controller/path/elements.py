@@ -69,7 +69,7 @@ def sorted_lookup(starts: np.ndarray, s: np.ndarray, sorted_input: bool = False)
     starts between s[0] and s[-1] are searched, by locating them among the s (a merge), which
     is several times faster than a binary search per point and gives the same indices.
     """
-    n, m = len(s), len(starts)
+    n = len(s)
     if not sorted_input or n < 64:
         k = np.searchsorted(starts, s, side="right")
         k -= 1

@@ -368,8 +368,12 @@ class ArcFamily:
         out = [self._place(idx, rho * c + tab[_CA], rho * s + tab[_CB], tab[_N0] + dn * u)]
         # in-plane vectors as (first, second) coefficients of e = (c, s) and e_perp = (-s, c)
         for k in range(1, order + 1):
-            along_e, along_perp = [(dr, rho * phi), (-rho * phi**2, 2 * dr * phi),
-                                   (-3 * dr * phi**2, -rho * phi**3)][k - 1]
+            if k == 1:
+                along_e, along_perp = dr, rho * phi
+            elif k == 2:
+                along_e, along_perp = -rho * phi**2, 2 * dr * phi
+            else:
+                along_e, along_perp = -3 * dr * phi**2, -rho * phi**3
             vn = dn if k == 1 else 0.0
             out.append(self._place(idx, along_e * c - along_perp * s, along_e * s + along_perp * c, vn))
         return out
