@@ -51,7 +51,7 @@ sample spacing is small against the curvature radius and the distance (the usual
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -64,11 +64,21 @@ DEFAULT_BUDGET_PAIRS = 250_000
 _CACHE_PAIRS = 16_384
 _FIRST_K = 8
 _NEWTON_STEPS = 12
+_NEWTON_CHUNK = 32_768
 # distances are compared with this slack (mm) where a rounding error could flip a bound: far above
 # the float64 rounding of a distance (~1e-13 mm at 1 m), far below any length that matters
 _ROUND_MM = 1e-9
 # consecutive segments per bounding box of the windowed search
 _BLOCK = 16
+# ordered search (``_walk_search``): used from this many query points (and N >= pieces / 4);
+# every _ANCHOR_STEP-th point is an anchor asked to the tree; a walk step looks at ±_WALK_HALF
+# segments around its guess, at most _WALK_STEPS times; separations are known up to
+# _SEPARATION_REACH half_max
+_WALK_MIN_POINTS = 20_000
+_ANCHOR_STEP = 16
+_WALK_HALF = 2
+_WALK_STEPS = 6
+_SEPARATION_REACH = 3.0
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -197,14 +207,15 @@ def segment_table(curve: Curve) -> np.ndarray:
     Segments shorter than 1e-12 mm count as points (1/|d|² = 0, so u = 0): the error is below
     1e-12 mm and 1/|d|² cannot overflow.
     """
-    pos = curve.pos_mm
-    table = np.empty((7, max(pos.shape[0] - 1, 0)))
-    table[0:3] = pos[:-1].T
-    d = table[3:6]
-    np.subtract(pos[1:].T, pos[:-1].T, out=d)
+    pos_t = np.ascontiguousarray(curve.pos_mm.T)
+    table = np.empty((7, max(pos_t.shape[1] - 1, 0)))
+    table[0:3] = pos_t[:, :-1]
+    d = np.subtract(pos_t[:, 1:], pos_t[:, :-1], out=table[3:6])
     dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
-    np.divide(1.0, dd, out=table[6], where=dd > 1e-24)
-    table[6][~(dd > 1e-24)] = 0.0
+    point = ~(dd > 1e-24)
+    dd[point] = 1.0
+    np.divide(1.0, dd, out=table[6])
+    table[6][point] = 0.0
     return _readonly(table)
 
 
@@ -243,6 +254,8 @@ class PolylineIndex:
         Largest half-length of a piece, mm (the certificate's slack).
     table : ndarray, shape (7, M − 1)
         Segment columns (see :func:`segment_table`).
+    n_piece : ndarray of int, shape (M − 1,) or None
+        Pieces per segment (None: one each).
     """
 
     curve: Curve
@@ -250,6 +263,8 @@ class PolylineIndex:
     piece_segment: np.ndarray
     half_max_mm: float
     table: np.ndarray
+    n_piece: np.ndarray | None = None
+    _cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def build(cls, curve: Curve, piece_mm: float | None = None) -> PolylineIndex:
@@ -257,9 +272,9 @@ class PolylineIndex:
         raised if needed to keep at most 3 × the number of segments pieces)."""
         if curve.n_segments == 0:
             raise ValueError("PolylineIndex: the curve needs at least one segment (2 vertices)")
-        a = curve.pos_mm[:-1]
-        d = np.diff(curve.pos_mm, axis=0)
-        length = np.sqrt(np.einsum("ij,ij->i", d, d))
+        table = segment_table(curve)
+        a, d = table[0:3].T, table[3:6].T
+        length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
         if piece_mm is None:
             positive = length[length > 0.0]
             median = float(np.median(positive)) if positive.size else 1.0
@@ -268,14 +283,51 @@ class PolylineIndex:
         if np.all(n_piece == 1):  # dense samples: one piece per segment
             seg = np.arange(length.size)
             mid = a + 0.5 * d
+            n_piece = None
         else:
             seg = np.repeat(np.arange(length.size), n_piece)
             k = np.arange(seg.size) - np.repeat(np.cumsum(n_piece) - n_piece, n_piece)
             mid = a[seg] + d[seg] * ((k + 0.5) / n_piece[seg])[:, None]
-        half = float(np.max(length / (2.0 * n_piece)))
+        half = float(np.max(length / (2.0 * (1 if n_piece is None else n_piece))))
         # the midpoint-split tree builds ~2x faster and answers these queries as fast
         tree = cKDTree(mid, balanced_tree=False)
-        return cls(curve, tree, _readonly(seg), half, segment_table(curve))
+        return cls(curve, tree, _readonly(seg), half, table, None if n_piece is None else _readonly(n_piece))
+
+    def separation(self) -> np.ndarray:
+        """Lower bound (P,) of the distance of each piece to every segment that is not its own
+        segment or one of the two next to it, capped near half_max; computed once, then cached.
+
+        For piece p (midpoint m, half-length h) of segment j: a segment k with |k − j| ≥ 2 having
+        a piece whose midpoint is within R = ``_SEPARATION_REACH`` half_max of m is at least
+        dist(m, segment k) − h away; any other is at least R − h − half_max away.
+        """
+        if "separation" not in self._cache:
+            self._cache["separation"] = _separation(self)
+        return self._cache["separation"]
+
+
+def _separation(index: PolylineIndex) -> np.ndarray:
+    seg = index.piece_segment
+    d = index.table[3:6]
+    length = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    n_piece = 1 if index.n_piece is None else index.n_piece
+    piece_half = (length / (2.0 * n_piece))[seg]
+    reach = _SEPARATION_REACH * index.half_max_mm
+    out = reach - index.half_max_mm - piece_half - _ROUND_MM
+    if reach > 0.0:
+        pairs = index.tree.query_pairs(reach, output_type="ndarray")
+        pairs = pairs[np.abs(seg[pairs[:, 0]] - seg[pairs[:, 1]]) >= 2]
+        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        mid = index.tree.data
+        bound = np.empty(src.size)
+        chunk = _CACHE_PAIRS
+        for lo in range(0, src.size, chunk):
+            sl = slice(lo, lo + chunk)
+            dist2, _ = _project_candidates(mid[src[sl]], index.table, seg[dst[sl]][:, None])
+            bound[sl] = np.sqrt(dist2[:, 0]) - piece_half[src[sl]]
+        np.minimum.at(out, src, bound)
+    return _readonly(np.maximum(out, 0.0))
 
 
 def _as_points(points_mm: np.ndarray) -> np.ndarray:
@@ -335,6 +387,112 @@ def _tree_search(index: PolylineIndex, p: np.ndarray, budget: int) -> tuple[np.n
         todo = np.concatenate(failed) if failed else todo[:0]
         k = min(4 * k, n_pieces)
         radius = np.inf
+    return best_seg, best_u
+
+
+def _midpoint_dist2(index: PolylineIndex, q: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Squared distance of points q (C, 3) to the nearest piece midpoint of segments seg (C, w),
+    computed as the tree's midpoints are (so the tree's order among them is reproduced)."""
+    t = index.table
+    if index.n_piece is None:
+        f = 0.5
+    else:
+        n = index.n_piece[seg]
+        along = ((q[:, 0, None] - t[0][seg]) * t[3][seg] + (q[:, 1, None] - t[1][seg]) * t[4][seg]
+                 + (q[:, 2, None] - t[2][seg]) * t[5][seg]) * t[6][seg]
+        f = (np.clip(np.floor(along * n), 0, n - 1) + 0.5) / n
+    total = np.zeros(seg.shape)
+    for c in range(3):
+        gap = q[:, c, None] - (t[c][seg] + t[c + 3][seg] * f)
+        total += gap * gap
+    return total
+
+
+def _pick(index: PolylineIndex, q: np.ndarray, dist2: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Column of the smallest dist2 in each row (C,); among equal ones (a foot on a shared vertex)
+    the segment with the nearest piece midpoint, as the tree search picks it (its candidates come
+    in midpoint order), which is the side of the vertex the point is on."""
+    j = np.argmin(dist2, axis=1)
+    tie = dist2 == dist2[np.arange(len(j)), j][:, None]
+    tie &= seg != seg[np.arange(len(j)), j][:, None]
+    rows = np.flatnonzero(tie.any(axis=1))
+    if rows.size:
+        sub = seg[rows]
+        mid2 = _midpoint_dist2(index, q[rows], sub)
+        mid2[~(dist2[rows] == dist2[rows, j[rows]][:, None])] = np.inf
+        j[rows] = np.argmin(mid2, axis=1)
+    return j
+
+
+def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
+                 guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_tree_search`'s answer for points that follow the polyline, mostly without the tree.
+
+    Every ``_ANCHOR_STEP``-th point is an anchor, asked to the tree; the others guess their
+    segment from the anchors' (their fractional segment index interpolated along the points' own
+    chord length) and walk: the segments within ±``_WALK_HALF`` of the guess are measured, and the
+    best one becomes the next guess until it has both neighbours measured.  Its foot is then the
+    nearest point of the whole polyline if d ≤ (separation − d): every other segment is at least
+    the separation of the foot's piece away from the foot (:meth:`PolylineIndex.separation`),
+    hence at least separation − d from the point.  The points that do not settle in
+    ``_WALK_STEPS`` steps or fail that certificate are asked to the tree.  With ``guess`` (N,)
+    there are no anchors: every point starts from its guess.
+    """
+    curve = index.curve
+    n, n_seg = len(p), curve.n_segments
+    table, s_v = index.table, curve.s_mm
+    separation = index.separation()
+    n_piece = index.n_piece
+    piece_start = None if n_piece is None else np.cumsum(n_piece) - n_piece
+    best_seg = np.zeros(n, np.int64)
+    best_u = np.zeros(n)
+    if guess is None:
+        anchors = np.unique(np.r_[np.arange(0, n, _ANCHOR_STEP), n - 1])
+        best_seg[anchors], best_u[anchors] = _tree_search(index, p[anchors], budget)
+        # guess: the anchors' fractional segment index, interpolated along the points' chord length
+        chord = np.concatenate([[0.0], np.cumsum(np.sqrt(_norm2(np.diff(p, axis=0))))])
+        where = np.interp(chord, chord[anchors], best_seg[anchors] + best_u[anchors])
+        guess = np.clip(where.astype(np.int64), 0, n_seg - 1)
+        is_anchor = np.zeros(n, bool)
+        is_anchor[anchors] = True
+        active = np.flatnonzero(~is_anchor)
+    else:
+        guess = np.clip(guess.astype(np.int64), 0, n_seg - 1)  # a copy: the walk moves it
+        active = np.arange(n)
+    n_walk = active.size
+    offsets = np.arange(-_WALK_HALF, _WALK_HALF + 1)
+    chunk = max(1, min(budget, _CACHE_PAIRS) // offsets.size)
+    to_tree = []
+    for step in range(_WALK_STEPS):
+        moved = []
+        n_settled = 0
+        for lo in range(0, active.size, chunk):
+            ids = active[lo:lo + chunk]
+            g = guess[ids]
+            seg = np.clip(g[:, None] + offsets, 0, n_seg - 1)
+            q = p[ids]
+            dist2, u = _project_candidates(q, table, seg)
+            j = _pick(index, q, dist2, seg)
+            rows = np.arange(len(ids))
+            bs, bu = seg[rows, j], u[rows, j]
+            d = np.sqrt(dist2[rows, j])
+            settled = (((bs == 0) | (bs - 1 >= g - _WALK_HALF))
+                       & ((bs == n_seg - 1) | (bs + 1 <= g + _WALK_HALF)))
+            piece = bs if n_piece is None else (
+                piece_start[bs] + np.minimum((bu * n_piece[bs]).astype(np.int64), n_piece[bs] - 1))
+            certified = settled & (separation[piece] - d >= d + _ROUND_MM)
+            best_seg[ids[certified]], best_u[ids[certified]] = bs[certified], bu[certified]
+            to_tree.append(ids[settled & ~certified])
+            guess[ids[~settled]] = bs[~settled]
+            moved.append(ids[~settled])
+            n_settled += int(np.count_nonzero(certified))
+        active = np.concatenate(moved) if moved else active[:0]
+        if step == 0 and n_settled < 0.25 * n_walk:  # not in path order: the tree is faster
+            break
+    to_tree.append(active)
+    rest = np.concatenate(to_tree)
+    if rest.size:
+        best_seg[rest], best_u[rest] = _tree_search(index, p[rest], budget)
     return best_seg, best_u
 
 
@@ -445,7 +603,8 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
 
 def project_to_polyline(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
                         s_hint_mm: np.ndarray | None = None, window_mm: float | None = None,
-                        budget_pairs: int = DEFAULT_BUDGET_PAIRS) -> Projection:
+                        budget_pairs: int = DEFAULT_BUDGET_PAIRS,
+                        segment_guess: np.ndarray | None = None) -> Projection:
     """Exact distance of points to a polyline (segment-exact; see the module docstring).
 
     Parameters
@@ -461,6 +620,10 @@ def project_to_polyline(points_mm: np.ndarray, reference: Curve | PolylineIndex,
         Half-width of the search window in s, mm (required with ``s_hint_mm``).
     budget_pairs : int
         Largest number of (point, candidate segment) pairs held at once (memory bound).
+    segment_guess : array_like of int, shape (N,), optional
+        Expected nearest segment of each point (global search only): a good guess for points
+        in path order saves the ordered search its anchors.  Any values give the same, exact
+        answer.
 
     Returns
     -------
@@ -468,12 +631,12 @@ def project_to_polyline(points_mm: np.ndarray, reference: Curve | PolylineIndex,
     """
     p = _as_points(points_mm)
     curve = reference.curve if isinstance(reference, PolylineIndex) else reference
-    seg, u = _search(p, reference, s_hint_mm, window_mm, budget_pairs)
+    seg, u = _search(p, reference, s_hint_mm, window_mm, budget_pairs, segment_guess)
     return _result(curve, p, seg, u)
 
 
 def _search(p: np.ndarray, reference: Curve | PolylineIndex, s_hint_mm, window_mm,
-            budget_pairs: int) -> tuple[np.ndarray, np.ndarray]:
+            budget_pairs: int, guess=None) -> tuple[np.ndarray, np.ndarray]:
     """Nearest segment and u of points p: windowed or global (the arguments of project_to_polyline)."""
     curve = reference.curve if isinstance(reference, PolylineIndex) else reference
     if curve.n_segments == 0:
@@ -486,6 +649,12 @@ def _search(p: np.ndarray, reference: Curve | PolylineIndex, s_hint_mm, window_m
             raise ValueError(f"s_hint_mm must have N = {len(p)} entries and window_mm must be >= 0")
         return _window_search(curve, p, hint, float(window_mm), budget_pairs)
     index = reference if isinstance(reference, PolylineIndex) else PolylineIndex.build(curve)
+    if len(p) >= _WALK_MIN_POINTS and 4 * len(p) >= index.piece_segment.size:
+        if guess is not None:
+            guess = np.asarray(guess).reshape(-1)
+            if guess.size != len(p):
+                raise ValueError(f"segment_guess must have N = {len(p)} entries, got {guess.size}")
+        return _walk_search(index, p, budget_pairs, guess)
     return _tree_search(index, p, budget_pairs)
 
 
@@ -552,7 +721,8 @@ def _newton_step(curve: Curve, p: np.ndarray, s: np.ndarray,
 
 def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
                      s_hint_mm: np.ndarray | None = None, window_mm: float | None = None,
-                     budget_pairs: int = DEFAULT_BUDGET_PAIRS) -> Projection:
+                     budget_pairs: int = DEFAULT_BUDGET_PAIRS,
+                     segment_guess: np.ndarray | None = None) -> Projection:
     """Distance of points to the smooth curve a dense polyline samples (Newton-refined).
 
     Parameters are those of :func:`project_to_polyline`; the reference must have ``evaluate``.
@@ -569,13 +739,14 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
         raise ValueError("project_to_curve: the reference Curve has no evaluate(s); "
                          "use project_to_polyline for a polyline reference")
     p = _as_points(points_mm)
-    seg, u = _search(p, reference, s_hint_mm, window_mm, budget_pairs)
+    seg, u = _search(p, reference, s_hint_mm, window_mm, budget_pairs, segment_guess)
     s_v = curve.s_mm
     s_poly = s_v[seg] + u * (s_v[seg + 1] - s_v[seg])
     out_d = np.empty(len(p))
     out_s = np.empty(len(p))
     out_f = np.empty((len(p), 3))
-    chunk = max(1, budget_pairs)
+    # chunks of 32k points keep the Newton temporaries in cache (0.26 s -> 0.19 s for 5e5 points)
+    chunk = max(1, min(budget_pairs, _NEWTON_CHUNK))
     for lo in range(0, len(p), chunk):
         sl = slice(lo, lo + chunk)
         q, sg = p[sl], seg[sl]

@@ -257,14 +257,27 @@ def deviation_profile(curve: Curve, reference: Curve, *, two_sided: bool = True,
 
 def _deviation(curve: Curve, reference: Curve, two_sided: bool, curve_index: PolylineIndex | None,
                reference_index: PolylineIndex | None) -> tuple[ErrorProfile, Projection | None]:
-    """:func:`deviation_profile` and the projection of the reference vertices on ``curve``."""
-    fwd = project(curve.pos_mm, reference_index or reference)
-    parts = [(curve.s_mm, fwd.distance_mm, curve.vertex_line, fwd.s_mm)]
-    back = None
+    """:func:`deviation_profile` and the projection of the reference vertices on ``curve``.
+
+    Two-sided, the reference vertices are projected first: where they land on ``curve`` tells
+    each curve vertex which reference segment to start from (a guess only: the search is exact).
+    """
+    back = guess = None
     if two_sided:
         back = project(reference.pos_mm, curve_index or curve)
+        guess = segment_guess(back.s_mm, curve.s_mm)
+    fwd = project(curve.pos_mm, reference_index or reference, segment_guess=guess)
+    parts = [(curve.s_mm, fwd.distance_mm, curve.vertex_line, fwd.s_mm)]
+    if two_sided:
         parts.append((back.s_mm, back.distance_mm, back.line, reference.s_mm))
     return _merge(parts), back
+
+
+def segment_guess(vertex_s_mm: np.ndarray, s_mm: np.ndarray) -> np.ndarray:
+    """Segment i of a polyline whose vertices sit at ``vertex_s_mm`` (mostly increasing) on some
+    curve with vertex_s[i] <= s < vertex_s[i + 1], for points at ``s_mm`` on that curve: the
+    ``segment_guess`` of :func:`~controller.analysis.distance.project_to_polyline`."""
+    return np.maximum(np.searchsorted(vertex_s_mm, s_mm, side="right") - 1, 0)
 
 
 def polyline(curve: Curve) -> Curve:
@@ -317,8 +330,10 @@ def contour_error(act_mm: np.ndarray, commanded: Curve, s_cmd_mm: np.ndarray, li
         Prebuilt index of ``commanded`` (to reuse it).
     """
     s_cmd = np.asarray(s_cmd_mm, dtype=float)
-    hint = None if window_mm is None else s_cmd
-    proj = project(act_mm, commanded_index or commanded, s_hint_mm=hint, window_mm=window_mm)
+    if window_mm is None:  # the commanded s tells each point where to start its global search
+        proj = project(act_mm, commanded_index or commanded, segment_guess=segment_guess(commanded.s_mm, s_cmd))
+    else:
+        proj = project(act_mm, commanded_index or commanded, s_hint_mm=s_cmd, window_mm=window_mm)
     return ErrorProfile(s_cmd, proj.distance_mm, line, proj.s_mm)
 
 

@@ -26,7 +26,7 @@ import numpy as np
 from controller.analysis._arrays import readonly
 from controller.analysis.distance import Curve, PolylineIndex, Projection, project_to_polyline
 from controller.analysis.errors import (
-    ErrorProfile, FollowingError, _deviation, contour_error, following_error, polyline,
+    ErrorProfile, FollowingError, _deviation, contour_error, following_error, polyline, segment_guess,
 )
 from controller.analysis.slowdown import Slowdown, slowdown
 from controller.analysis.surface import (
@@ -217,7 +217,8 @@ def _total_error(run: RunArrays, cam_index: PolylineIndex, cam_on_path: Projecti
     samples is built."""
     cam = cam_index.curve
     actual = Curve.from_samples(run.s_mm, run.act_mm, run.line)
-    fwd = project_to_polyline(run.act_mm, cam_index)
+    guess = None if cam_on_path is None else segment_guess(cam_on_path.s_mm, run.s_mm)
+    fwd = project_to_polyline(run.act_mm, cam_index, segment_guess=guess)
     if cam_on_path is not None:
         back = project_to_polyline(cam.pos_mm, actual, s_hint_mm=cam_on_path.s_mm, window_mm=window_mm)
     else:

@@ -215,3 +215,58 @@ def test_curve_foot_is_the_curve_at_the_reported_s():
     p = rng.uniform(-16, 16, (20_000, 3)) * (1, 1, 0.2)
     proj = project_to_curve(p, curve)
     assert np.max(np.linalg.norm(proj.foot_mm - curve.evaluate(proj.s_mm), axis=1)) < 1e-11
+
+
+def raster_curve(n_pass: int = 30, per_pass: int = 200, stepover_mm: float = 0.2) -> Curve:
+    """Zig-zag passes on a wavy surface, with hairpin turns and one long rapid back."""
+    x = np.linspace(0.0, 20.0, per_pass)
+    rows = [np.column_stack([x if k % 2 == 0 else x[::-1], np.full(per_pass, stepover_mm * k),
+                             0.3 * np.sin(x / 3.0) * np.cos(k / 5.0)]) for k in range(n_pass)]
+    pts = np.vstack(rows + [[[0.0, 0.0, 5.0]]])
+    return Curve.from_points(pts, np.arange(len(pts)))
+
+
+def test_ordered_walk_equals_the_tree_search():
+    from controller.analysis import distance
+
+    curve = raster_curve()
+    index = PolylineIndex.build(curve)
+    rng = np.random.default_rng(9)
+    # points in path order, micrometres to a few tenths off, some exactly on vertices (ties)
+    k = np.sort(rng.integers(0, curve.n_segments, 40_000))
+    u = rng.uniform(0.0, 1.0, k.size)
+    u[::7] = 1.0
+    base = curve.pos_mm[k] + u[:, None] * (curve.pos_mm[k + 1] - curve.pos_mm[k])
+    q = base + rng.normal(0.0, 1e-3, base.shape) * (rng.uniform(size=k.size) < 0.8)[:, None]
+    q[::50] += rng.normal(0.0, 0.3, q[::50].shape)
+    assert len(q) >= distance._WALK_MIN_POINTS
+    walk = project_to_polyline(q, index)
+    seg, uu = distance._tree_search(index, q, distance.DEFAULT_BUDGET_PAIRS)
+    tree = distance._result(curve, q, seg, uu)
+    assert np.max(np.abs(walk.distance_mm - tree.distance_mm)) < 1e-12
+    np.testing.assert_array_equal(walk.segment, tree.segment)  # the same choice among equal distances
+    np.testing.assert_array_equal(walk.s_mm, tree.s_mm)
+    # a guess, good or bad, changes nothing; so does a shuffled (unordered) input
+    for guess in (k, rng.integers(-5, curve.n_segments + 5, k.size)):
+        again = project_to_polyline(q, index, segment_guess=guess)
+        np.testing.assert_array_equal(again.segment, walk.segment)
+    order = rng.permutation(len(q))
+    shuffled = project_to_polyline(q[order], index)
+    np.testing.assert_array_equal(shuffled.segment, walk.segment[order])
+
+
+def test_separation_is_a_lower_bound():
+    curve = raster_curve(n_pass=6, per_pass=60)
+    index = PolylineIndex.build(curve)
+    sep = index.separation()
+    pts = curve.pos_mm
+    n_piece = np.ones(curve.n_segments, int) if index.n_piece is None else index.n_piece
+    start = np.cumsum(n_piece) - n_piece
+    rng = np.random.default_rng(10)
+    for j in rng.integers(0, curve.n_segments, 60):
+        far = np.flatnonzero(np.abs(np.arange(curve.n_segments) - j) >= 2)
+        for i in range(n_piece[j]):  # points along piece i of segment j
+            t = (i + rng.uniform(0.0, 1.0, 20)) / n_piece[j]
+            x = pts[j] + t[:, None] * (pts[j + 1] - pts[j])
+            nearest = min(brute_segments(xi, pts, far)[0] for xi in x)
+            assert sep[start[j] + i] <= nearest + 1e-12
