@@ -190,7 +190,7 @@ def _drive_stream(program: NcProgram, path: Path, machine: MachineModel, cycle_s
     stream = DriveStream(machine.drives, cycle_s, modes)
     if "switching" not in modes:
         return stream, None
-    return stream, lambda s_mm: per_block[path.block_at(s_mm)]
+    return stream, lambda s_mm: per_block[path.block_at(s_mm, sorted_input=True)]
 
 
 def _interp_sorted(xp: np.ndarray, fp: np.ndarray):
@@ -290,10 +290,6 @@ def simulate(
 
 def _position_at(path: Path):
     """r(s) for sorted s (the set-point stream's chunks), (n, 3) mm."""
-    try:
-        path.evaluate(np.zeros(2), 0, sorted_input=True)
-    except TypeError:  # a path without the sorted lookup
-        return lambda s: path.evaluate(s, 0)[0]
     return lambda s: path.evaluate(s, 0, sorted_input=True)[0]
 
 
