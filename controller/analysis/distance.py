@@ -222,9 +222,10 @@ def segment_table(curve: Curve) -> np.ndarray:
 def _project_candidates(p: np.ndarray, table: np.ndarray, seg: np.ndarray):
     """Clamped projection of points p (C, 3) on candidate segments seg (C, k) -> (dist², u).
 
-    Column-wise gathers (struct of arrays) are about 2.5× faster than gathering (C, k, 3) rows.
+    Column-wise gathers (struct of arrays) are about 2.5× faster than gathering (C, k, 3) rows,
+    and one ``np.take`` of the 7 columns 2× faster than 7 fancy indexings.
     """
-    ax, ay, az, dx, dy, dz, inv = (table[c][seg] for c in range(7))
+    ax, ay, az, dx, dy, dz, inv = np.take(table, seg, axis=1)  # one gather: ~2x faster than 7
     w0 = p[:, 0, None] - ax
     w1 = p[:, 1, None] - ay
     w2 = p[:, 2, None] - az
@@ -324,7 +325,7 @@ def _separation(index: PolylineIndex) -> np.ndarray:
         chunk = _CACHE_PAIRS
         for lo in range(0, src.size, chunk):
             sl = slice(lo, lo + chunk)
-            dist2, _ = _project_candidates(mid[src[sl]], index.table, seg[dst[sl]][:, None])
+            dist2, _ = _project_candidates(np.take(mid, src[sl], axis=0), index.table, seg[dst[sl]][:, None])
             bound[sl] = np.sqrt(dist2[:, 0]) - piece_half[src[sl]]
         np.minimum.at(out, src, bound)
     return _readonly(np.maximum(out, 0.0))
@@ -338,8 +339,8 @@ def _as_points(points_mm: np.ndarray) -> np.ndarray:
 
 
 def _result(curve: Curve, p: np.ndarray, seg: np.ndarray, u: np.ndarray) -> Projection:
-    a = curve.pos_mm[seg]
-    foot = a + u[:, None] * (curve.pos_mm[seg + 1] - a)
+    a = np.take(curve.pos_mm, seg, axis=0)  # np.take: 4x faster than fancy indexing for rows
+    foot = a + u[:, None] * (np.take(curve.pos_mm, seg + 1, axis=0) - a)
     dist = np.sqrt(_norm2(p - foot))
     s = curve.s_mm[seg] + u * (curve.s_mm[seg + 1] - curve.s_mm[seg])
     return Projection(_readonly(dist), _readonly(s), _readonly(seg), _readonly(foot),
@@ -367,7 +368,7 @@ def _tree_search(index: PolylineIndex, p: np.ndarray, budget: int) -> tuple[np.n
         complete = k >= n_pieces and radius == np.inf  # every piece is a candidate
         for lo in range(0, todo.size, chunk):
             ids = todo[lo:lo + chunk]
-            q = p[ids]
+            q = np.take(p, ids, axis=0)
             d_mid, piece = index.tree.query(q, k=k, distance_upper_bound=radius)
             d_mid, piece = d_mid.reshape(len(ids), k), piece.reshape(len(ids), k)
             # beyond the radius the tree answers (inf, P): any real segment is a valid candidate
@@ -391,36 +392,37 @@ def _tree_search(index: PolylineIndex, p: np.ndarray, budget: int) -> tuple[np.n
 
 
 def _midpoint_dist2(index: PolylineIndex, q: np.ndarray, seg: np.ndarray) -> np.ndarray:
-    """Squared distance of points q (C, 3) to the nearest piece midpoint of segments seg (C, w),
+    """Squared distance of points q (C, 3) to the nearest piece midpoint of segments seg (C,),
     computed as the tree's midpoints are (so the tree's order among them is reproduced)."""
-    t = index.table
+    ax, ay, az, dx, dy, dz, inv = np.take(index.table, seg, axis=1)
     if index.n_piece is None:
         f = 0.5
     else:
-        n = index.n_piece[seg]
-        along = ((q[:, 0, None] - t[0][seg]) * t[3][seg] + (q[:, 1, None] - t[1][seg]) * t[4][seg]
-                 + (q[:, 2, None] - t[2][seg]) * t[5][seg]) * t[6][seg]
+        n = np.take(index.n_piece, seg)
+        along = ((q[:, 0] - ax) * dx + (q[:, 1] - ay) * dy + (q[:, 2] - az) * dz) * inv
         f = (np.clip(np.floor(along * n), 0, n - 1) + 0.5) / n
-    total = np.zeros(seg.shape)
-    for c in range(3):
-        gap = q[:, c, None] - (t[c][seg] + t[c + 3][seg] * f)
-        total += gap * gap
-    return total
+    gx, gy, gz = q[:, 0] - (ax + dx * f), q[:, 1] - (ay + dy * f), q[:, 2] - (az + dz * f)
+    return gx * gx + gy * gy + gz * gz
 
 
 def _pick(index: PolylineIndex, q: np.ndarray, dist2: np.ndarray, seg: np.ndarray) -> np.ndarray:
     """Column of the smallest dist2 in each row (C,); among equal ones (a foot on a shared vertex)
     the segment with the nearest piece midpoint, as the tree search picks it (its candidates come
     in midpoint order), which is the side of the vertex the point is on."""
+    rows = np.arange(len(dist2))
     j = np.argmin(dist2, axis=1)
-    tie = dist2 == dist2[np.arange(len(j)), j][:, None]
-    tie &= seg != seg[np.arange(len(j)), j][:, None]
-    rows = np.flatnonzero(tie.any(axis=1))
-    if rows.size:
-        sub = seg[rows]
-        mid2 = _midpoint_dist2(index, q[rows], sub)
-        mid2[~(dist2[rows] == dist2[rows, j[rows]][:, None])] = np.inf
-        j[rows] = np.argmin(mid2, axis=1)
+    tie = dist2 == dist2[rows, j][:, None]
+    tie &= seg != seg[rows, j][:, None]
+    r, c = np.nonzero(tie)
+    if r.size:
+        tied = np.unique(r)
+        # the winner and the other tied columns of those rows, flat (row, column) lists
+        r = np.concatenate([tied, r])
+        c = np.concatenate([j[tied], c])
+        mid2 = _midpoint_dist2(index, np.take(q, r, axis=0), seg[r, c])
+        order = np.lexsort((c, mid2, r))  # per row: nearest midpoint, then the first column
+        first = order[np.r_[True, r[order][1:] != r[order][:-1]]]
+        j[r[first]] = c[first]
     return j
 
 
@@ -470,7 +472,7 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
             ids = active[lo:lo + chunk]
             g = guess[ids]
             seg = np.clip(g[:, None] + offsets, 0, n_seg - 1)
-            q = p[ids]
+            q = np.take(p, ids, axis=0)
             dist2, u = _project_candidates(q, table, seg)
             j = _pick(index, q, dist2, seg)
             rows = np.arange(len(ids))
@@ -513,7 +515,7 @@ def _box_distance(p: np.ndarray, boxes: np.ndarray, block: np.ndarray) -> np.nda
     total = None
     for c in range(3):
         x = p[:, c, None]
-        gap = np.maximum(boxes[c][block] - x, x - boxes[c + 3][block])
+        gap = np.maximum(np.take(boxes[c], block) - x, x - np.take(boxes[c + 3], block))
         np.maximum(gap, 0.0, out=gap)
         gap *= gap
         total = gap if total is None else total + gap
@@ -544,7 +546,7 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
         seg = block[:, None] * _BLOCK + offsets
         valid = (seg >= first[ids, None]) & (seg <= last[ids, None])
         seg = np.minimum(seg, n_seg - 1)
-        dist2, u = _project_candidates(p[ids], table, seg)
+        dist2, u = _project_candidates(np.take(p, ids, axis=0), table, seg)
         dist2[~valid] = np.inf
         j = np.argmin(dist2, axis=1)  # the lowest index among ties
         rows = np.arange(len(ids))
@@ -575,7 +577,7 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
         block = b_first[ids, None] + np.arange(int(count_sorted[hi - 1]))
         candidate = block <= b_last[ids, None]
         block = np.minimum(block, b_last[ids, None])
-        near = _box_distance(p[ids], boxes, block) <= best[ids, None] + _ROUND_MM
+        near = _box_distance(np.take(p, ids, axis=0), boxes, block) <= best[ids, None] + _ROUND_MM
         candidate &= near & (block != home[ids, None])
         r, c = np.nonzero(candidate)
         pair_point.append(ids[r])
@@ -668,27 +670,32 @@ def _newton_refine(curve: Curve, p: np.ndarray, seg: np.ndarray, s0: np.ndarray)
     """
     s_v = curve.s_mm
     n = s_v.size
-    lo = s_v[np.maximum(seg - 1, 0)]
-    hi = s_v[np.minimum(seg + 2, n - 1)]
+    lo = np.take(s_v, np.maximum(seg - 1, 0))
+    hi = np.take(s_v, np.minimum(seg + 2, n - 1))
     # difference step: 1e-3 of the sample spacing keeps the rounding of the second difference
     # (~4 eps |C| / step²) small; the first difference only moves the root by a negligible amount
-    step = np.maximum(1e-3 * (s_v[seg + 1] - s_v[seg]), 1e-6 + 1e-12 * np.abs(s0))
+    step = np.maximum(1e-3 * (np.take(s_v, seg + 1) - np.take(s_v, seg)), 1e-6 + 1e-12 * np.abs(s0))
     s = s0.copy()
     foot = np.empty((s.size, 3))
-    active = np.arange(s.size)
+    active = None  # all points
     exact = []  # points whose C(s) is evaluated at the end
     for _ in range(_NEWTON_STEPS):
-        sa = s[active]
-        delta, c0, d1 = _newton_step(curve, p[active], sa, step[active])
-        s_new = np.clip(sa - delta, lo[active], hi[active])
-        s[active] = s_new
+        if active is None:
+            sa, pa, step_a, lo_a, hi_a = s0, p, step, lo, hi
+        else:
+            sa, pa, step_a = s[active], np.take(p, active, axis=0), step[active]
+            lo_a, hi_a = lo[active], hi[active]
+        delta, c0, d1 = _newton_step(curve, pa, sa, step_a)
+        s_new = np.clip(sa - delta, lo_a, hi_a)
         # converged once the parameter moves by less than 1e-10 mm (a tenth of a nanometre)
         done = np.abs(delta) <= 1e-10 + 1e-13 * np.abs(s_new)
         moved = s_new - sa
         taylor = done & (np.abs(moved) <= 1e-11)
-        foot[active[taylor]] = c0[taylor] + moved[taylor, None] * d1[taylor]
-        exact.append(active[done & ~taylor])
-        active = active[~done]
+        ids = np.arange(s.size) if active is None else active
+        s[ids] = s_new
+        foot[ids[taylor]] = c0[taylor] + moved[taylor, None] * d1[taylor]
+        exact.append(ids[done & ~taylor])
+        active = ids[~done]
         if active.size == 0:
             break
     exact.append(active)
@@ -701,21 +708,27 @@ def _newton_refine(curve: Curve, p: np.ndarray, seg: np.ndarray, s0: np.ndarray)
 def _newton_step(curve: Curve, p: np.ndarray, s: np.ndarray,
                  step: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Newton step for g(s) = 0 with central-difference derivatives of ``curve.evaluate``
-    -> (step, C(s), C'(s))."""
+    -> (step, C(s), C'(s)).
+
+    With e± = ±(C(s ± h±) − C(s)) and r = C(s) − p: C' = (e+ + e−)/(h+ + h−), and
+    r·C'' = 2 (r·e+/h+ − r·e−/h−)/(h+ + h−) (0 where a side is clipped at an end of the curve).
+    """
     sm, sp = np.maximum(s - step, curve.s_mm[0]), np.minimum(s + step, curve.s_mm[-1])
     c0, cm, cp = (np.asarray(curve.evaluate(x), dtype=float).reshape(-1, 3) for x in (s, sm, sp))
-    d1 = (cp - cm) / (sp - sm)[:, None]
-    both = (sp > s) & (sm < s)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        d2 = 2.0 * ((cp - c0) / (sp - s)[:, None] - (c0 - cm) / (s - sm)[:, None]) / (sp - sm)[:, None]
-    d2[~both] = 0.0
+    h_p, h_m, h = sp - s, s - sm, sp - sm
+    e_p = cp - c0
+    e_m = c0 - cm
     r = c0 - p
-    g = np.einsum("ij,ij->i", r, d1)
-    gauss = np.einsum("ij,ij->i", d1, d1)
-    dg = gauss + np.einsum("ij,ij->i", r, d2)
-    # beyond the centre of curvature g' <= 0 (a distance maximum nearby): fall back to Gauss-Newton
-    dg = np.where(dg > 1e-6 * gauss, dg, gauss)
+    r_p, r_m = _dot(r, e_p), _dot(r, e_m)
+    d1 = e_p + e_m
+    d1 /= h[:, None]
+    g = (r_p + r_m) / h
+    gauss = _dot(d1, d1)
     with np.errstate(invalid="ignore", divide="ignore"):
+        r_d2 = np.where((h_p > 0.0) & (h_m > 0.0), 2.0 * (r_p / h_p - r_m / h_m) / h, 0.0)
+        dg = gauss + r_d2
+        # beyond the centre of curvature g' <= 0 (a distance maximum nearby): Gauss-Newton
+        dg = np.where(dg > 1e-6 * gauss, dg, gauss)
         return np.where(dg > 0.0, g / dg, 0.0), c0, d1
 
 
@@ -726,7 +739,8 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
     """Distance of points to the smooth curve a dense polyline samples (Newton-refined).
 
     Parameters are those of :func:`project_to_polyline`; the reference must have ``evaluate``.
-    The polyline projection seeds a vectorised Newton refinement (module docstring).
+    The polyline projection seeds a vectorised Newton refinement (module docstring).  A point
+    that is one of the polyline's vertices is on the curve (distance 0, no refinement).
 
     Returns
     -------
@@ -740,26 +754,41 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
                          "use project_to_polyline for a polyline reference")
     p = _as_points(points_mm)
     seg, u = _search(p, reference, s_hint_mm, window_mm, budget_pairs, segment_guess)
-    s_v = curve.s_mm
-    s_poly = s_v[seg] + u * (s_v[seg + 1] - s_v[seg])
-    out_d = np.empty(len(p))
-    out_s = np.empty(len(p))
-    out_f = np.empty((len(p), 3))
+    s_v, pos = curve.s_mm, curve.pos_mm
+    out_d = np.zeros(len(p))
+    out_s = np.take(s_v, seg) + u * (np.take(s_v, seg + 1) - np.take(s_v, seg))  # the polyline foot
+    out_f = np.take(pos, seg, axis=0)
+    b = np.take(pos, seg + 1, axis=0)
+    on_a = np.all(p == out_f, axis=1)
+    on_b = ~on_a & np.all(p == b, axis=1)
+    out_s[on_a] = s_v[seg[on_a]]
+    out_s[on_b] = s_v[seg[on_b] + 1]
+    out_f[on_b] = b[on_b]
+    todo = np.flatnonzero(~(on_a | on_b))
     # chunks of 32k points keep the Newton temporaries in cache (0.26 s -> 0.19 s for 5e5 points)
     chunk = max(1, min(budget_pairs, _NEWTON_CHUNK))
-    for lo in range(0, len(p), chunk):
-        sl = slice(lo, lo + chunk)
-        q, sg = p[sl], seg[sl]
-        s, foot = _newton_refine(curve, q, sg, s_poly[sl])
-        a, b = curve.pos_mm[sg], curve.pos_mm[sg + 1]
-        cand_d = np.sqrt(np.column_stack([_norm2(foot - q), _norm2(a - q), _norm2(b - q)]))
-        j = np.argmin(cand_d, axis=1)
-        rows = np.arange(len(j))
-        cand_s = np.column_stack([s, s_v[sg], s_v[sg + 1]])
-        out_d[sl], out_s[sl] = cand_d[rows, j], cand_s[rows, j]
-        out_f[sl] = np.where((j == 0)[:, None], foot, np.where((j == 1)[:, None], a, b))
+    for lo in range(0, todo.size, chunk):
+        ids = todo[lo:lo + chunk]
+        q, sg = np.take(p, ids, axis=0), seg[ids]
+        s, foot = _newton_refine(curve, q, sg, out_s[ids])
+        # the smaller of |C(s) − p| and the two vertex distances (the first of equal ones)
+        a_k, b_k = np.take(pos, sg, axis=0), np.take(b, ids, axis=0)
+        best = _norm2(foot - q)
+        d_a, d_b = _norm2(a_k - q), _norm2(b_k - q)
+        use_a = d_a < best
+        best = np.where(use_a, d_a, best)
+        use_b = d_b < best
+        best = np.where(use_b, d_b, best)
+        s[use_a], s[use_b] = s_v[sg[use_a]], s_v[sg[use_b] + 1]
+        foot[use_a], foot[use_b] = a_k[use_a], b_k[use_b]
+        out_d[ids], out_s[ids], out_f[ids] = np.sqrt(best), s, foot
     return Projection(_readonly(out_d), _readonly(out_s), _readonly(seg), _readonly(out_f),
                       _readonly(curve.segment_line[seg]))
+
+
+def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of x, y (N, 3)."""
+    return np.einsum("ij,ij->i", x, y)
 
 
 def _norm2(x: np.ndarray) -> np.ndarray:

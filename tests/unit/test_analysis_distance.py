@@ -270,3 +270,19 @@ def test_separation_is_a_lower_bound():
             x = pts[j] + t[:, None] * (pts[j + 1] - pts[j])
             nearest = min(brute_segments(xi, pts, far)[0] for xi in x)
             assert sep[start[j] + i] <= nearest + 1e-12
+
+
+def test_points_on_curve_vertices_need_no_refinement():
+    # a vertex of the polyline lies on the curve: distance 0 there, foot and s of the vertex,
+    # the same answer as the refinement gives
+    curve = circle_curve(10.0, 200)
+    rng = np.random.default_rng(11)
+    k = rng.integers(0, 200, 500)
+    q = np.vstack([curve.pos_mm[k], curve.pos_mm[k] + rng.normal(0.0, 0.01, (500, 3))])
+    proj = project_to_curve(q, curve)
+    assert np.all(proj.distance_mm[:500] == 0.0)
+    np.testing.assert_array_equal(proj.foot_mm[:500], curve.pos_mm[k])
+    # s of the vertex (the closed circle's first and last vertices are the same point)
+    assert np.max(np.abs(np.cos(proj.s_mm[:500] / 10.0) - np.cos(curve.s_mm[k] / 10.0))) < 1e-12
+    exact = np.hypot(np.hypot(q[500:, 0], q[500:, 1]) - 10.0, q[500:, 2])
+    assert np.max(np.abs(proj.distance_mm[500:] - exact)) < TOL_MM
