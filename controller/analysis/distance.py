@@ -408,21 +408,29 @@ def _midpoint_dist2(index: PolylineIndex, q: np.ndarray, seg: np.ndarray) -> np.
 def _pick(index: PolylineIndex, q: np.ndarray, dist2: np.ndarray, seg: np.ndarray) -> np.ndarray:
     """Column of the smallest dist2 in each row (C,); among equal ones (a foot on a shared vertex)
     the segment with the nearest piece midpoint, as the tree search picks it (its candidates come
-    in midpoint order), which is the side of the vertex the point is on."""
+    in midpoint order), which is the side of the vertex the point is on; then the first column."""
     rows = np.arange(len(dist2))
     j = np.argmin(dist2, axis=1)
     tie = dist2 == dist2[rows, j][:, None]
     tie &= seg != seg[rows, j][:, None]
-    r, c = np.nonzero(tie)
-    if r.size:
-        tied = np.unique(r)
-        # the winner and the other tied columns of those rows, flat (row, column) lists
-        r = np.concatenate([tied, r])
-        c = np.concatenate([j[tied], c])
-        mid2 = _midpoint_dist2(index, np.take(q, r, axis=0), seg[r, c])
+    n_tie = np.count_nonzero(tie, axis=1)
+    one = np.flatnonzero(n_tie == 1)  # the usual case: the two segments of a shared vertex
+    if one.size:
+        other = np.argmax(tie[one], axis=1)
+        q1 = np.take(q, one, axis=0)
+        m_win = _midpoint_dist2(index, q1, seg[one, j[one]])
+        m_other = _midpoint_dist2(index, q1, seg[one, other])
+        swap = (m_other < m_win) | ((m_other == m_win) & (other < j[one]))
+        j[one[swap]] = other[swap]
+    many = np.flatnonzero(n_tie > 1)
+    if many.size:
+        r, c = np.nonzero(tie[many])
+        r = np.concatenate([np.arange(many.size), r])
+        c = np.concatenate([j[many], c])
+        mid2 = _midpoint_dist2(index, np.take(q, many[r], axis=0), seg[many[r], c])
         order = np.lexsort((c, mid2, r))  # per row: nearest midpoint, then the first column
         first = order[np.r_[True, r[order][1:] != r[order][:-1]]]
-        j[r[first]] = c[first]
+        j[many[r[first]]] = c[first]
     return j
 
 

@@ -286,3 +286,23 @@ def test_points_on_curve_vertices_need_no_refinement():
     assert np.max(np.abs(np.cos(proj.s_mm[:500] / 10.0) - np.cos(curve.s_mm[k] / 10.0))) < 1e-12
     exact = np.hypot(np.hypot(q[500:, 0], q[500:, 1]) - 10.0, q[500:, 2])
     assert np.max(np.abs(proj.distance_mm[500:] - exact)) < TOL_MM
+
+
+def test_ordered_walk_resolves_three_way_ties_like_the_tree():
+    # a vertex repeated (a zero-length segment between two segments): a point exactly on it is at
+    # distance 0 from three segments; both searches take the zero-length one (nearest midpoint)
+    from controller.analysis import distance
+
+    pts = raster_curve().pos_mm
+    pts = np.insert(pts, 1000, pts[1000], axis=0)
+    curve = Curve.from_points(pts)
+    index = PolylineIndex.build(curve)
+    rng = np.random.default_rng(12)
+    k = np.sort(rng.integers(0, curve.n_segments, 30_000))
+    q = curve.pos_mm[k] + rng.uniform(0.0, 1.0, (k.size, 1)) * (curve.pos_mm[k + 1] - curve.pos_mm[k])
+    at = np.flatnonzero((k >= 990) & (k <= 1010))
+    q[at] = pts[1000]
+    walk = project_to_polyline(q, index)
+    seg, _ = distance._tree_search(index, q, distance.DEFAULT_BUDGET_PAIRS)
+    np.testing.assert_array_equal(walk.segment, seg)
+    assert np.all(walk.segment[at] == 1000) and np.all(walk.distance_mm[at] == 0.0)
