@@ -443,8 +443,8 @@ class _AxisState:
         def state(taps: int) -> np.ndarray:
             return np.zeros((columns, max(taps - 1, 0)))
 
-        self.first: np.ndarray | None = None  # the first command (the deviation's origin)
-        self.last_mm = np.zeros(columns)  # last deviation
+        self.started = False  # the axes rest at the first command before it
+        self.last_mm = np.zeros(columns)  # last command
         self.last_step_mm = np.zeros(columns)
         self.last_mask = False
         self.zi_main = state(max(len(f.a), len(f.c)))
@@ -459,12 +459,14 @@ class _AxisState:
         (rows are contiguous: numpy's loops run along them); ``mask`` (n,) bool."""
         f = self.f
         n = cmd_mm.shape[1]
-        if self.first is None:
-            self.first = cmd_mm[:, :1].copy() if n else np.zeros((cmd_mm.shape[0], 1))
-        deviation = cmd_mm - self.first
-        step_mm = np.diff(deviation, axis=1, prepend=self.last_mm[:, None])  # x[k] − x[k−1], at rest before 0
-        if n:
-            self.last_mm = deviation[:, -1].copy()
+        if not n:
+            return np.zeros_like(cmd_mm)
+        if not self.started:  # at rest at the first command before k = 0
+            self.last_mm, self.started = cmd_mm[:, 0].copy(), True
+        step_mm = np.empty_like(cmd_mm)  # x[k] − x[k−1]
+        step_mm[:, 0] = cmd_mm[:, 0] - self.last_mm
+        np.subtract(cmd_mm[:, 1:], cmd_mm[:, :-1], out=step_mm[:, 1:])
+        self.last_mm = cmd_mm[:, -1].copy()
         if f.b_zoh is None:
             out, self.zi_main = signal.lfilter(f.c, f.a, step_mm, zi=self.zi_main)
             return out
@@ -484,8 +486,7 @@ class _AxisState:
             amplitude_mm *= mask_prev  # g_k−1 / Kv = m_k−1·c_k−1
             part, self.zi_exp = _fir(f.b_exp[1:], amplitude_mm, self.zi_exp)
             numerator_mm -= part
-        if n:
-            self.last_step_mm = step_mm[:, -1].copy()
+        self.last_step_mm = step_mm[:, -1].copy()
         out, self.zi_den = signal.lfilter([1.0], f.a, numerator_mm, zi=self.zi_den)
         return out
 
