@@ -57,7 +57,9 @@ by :class:`scipy.interpolate.BSpline`, kind code 2 = "bspline" in
 its s range is the end of that block, so ``Path.line_at``, ``block_at`` and ``feed_at``
 name that block's NC line and feed, and the next block begins where the blend ends.  All
 blends of a path share one curve (blend k on u ∈ [k, k+1]) and one arc-length table
-(:func:`blend_segments`), so N blends cost a few vectorised passes.  The builder also adds
+(:func:`blend_segments`), so N blends cost a few vectorised passes to build, and
+``Geometry.evaluate`` evaluates the points of all of them in one batch
+(:class:`~controller.path.elements.CurveBatch`).  The builder also adds
 each blend start to ``Path.owner_s_mm`` (same block), so ``Path.sample_s`` samples it: the
 planner grid never looks between two samples that are both on straight lines.
 """
@@ -74,7 +76,7 @@ from scipy.interpolate import BSpline, PPoly
 from controller.nc.blocks import Block, Motion, PathMode
 from controller.path.arclength import ArcLengthTable
 from controller.path.curves import PiecewiseCurve
-from controller.path.elements import CurveSegment
+from controller.path.elements import CurveSegment, table_u_of_s
 from controller.path.settings import ZERO_LENGTH_MM, PathSettings
 
 ROUNDING_MODES = (PathMode.ROUND_DISTANCE, PathMode.ROUND_TOLERANCE, PathMode.ROUND_TANGENT)
@@ -220,22 +222,22 @@ class _TableSlice:
         return np.clip(self.table.s_of_u(u) - self.s0, 0.0, self.length_mm)
 
     def u_of_s(self, s_mm: np.ndarray, newton: bool = False) -> np.ndarray:
-        s = np.clip(np.asarray(s_mm, float), 0.0, self.length_mm) + self.s0
-        if newton or self.table.any_bad:
-            return np.clip(self.table.u_of_s(s, newton=newton), self.u_a, self.u_b)
-        # every interval of the shared inverse is verified: evaluate it directly (the
-        # per-element overhead matters, Geometry.evaluate calls this once per blend hit)
-        return np.clip(self.table.inverse(s), self.u_a, self.u_b)
+        return table_u_of_s(self.table, s_mm, self.s0, self.length_mm, self.u_a, self.u_b, newton)
 
 
 class BlendSegment(CurveSegment):
-    """One corner blend: u ∈ [k, k + 1] of the path's shared blend curve (a CurveSegment)."""
+    """One corner blend: u ∈ [k, k + 1] of the path's shared blend curve (a CurveSegment).
+
+    All blends of a path have the same ``curve`` and ``shared_table``, so
+    :class:`~controller.path.elements.Geometry` evaluates them in one batch.
+    """
 
     def __init__(self, curve: PiecewiseCurve, table: ArcLengthTable, k: int, s0: float, s1: float):
         self.curve = curve
         self.u_a, self.u_b = float(k), float(k + 1)
         self.table = _TableSlice(table, self.u_a, self.u_b, s0, s1)
         self.length_mm = s1 - s0
+        self.shared_table, self.s0_mm = table, s0
 
 
 def _basis_ppoly() -> np.ndarray:
@@ -263,7 +265,5 @@ def blend_segments(blends: Sequence[CornerBlend]) -> list[BlendSegment]:
     coeffs = np.einsum("msi,nic->mnsc", _BASIS, ctrl).reshape(4, 2 * n, 3)
     curve = PiecewiseCurve(PPoly(coeffs, 0.5 * np.arange(2 * n + 1), extrapolate=True))
     table = ArcLengthTable(curve, 0.0, float(n))
-    table.any_bad = bool(table.bad_interval.any())
-    table.inverse = table._inverse
     s_at = table.s_of_u(np.arange(n + 1, dtype=float))
     return [BlendSegment(curve, table, k, float(s_at[k]), float(s_at[k + 1])) for k in range(n)]

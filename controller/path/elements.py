@@ -2,10 +2,13 @@
 
 Three families: lines (:class:`~controller.path.lines_arcs.LineFamily`), arcs
 (:class:`~controller.path.lines_arcs.ArcFamily`), both evaluated for all their
-elements in one numpy pass, and spline curve segments (:class:`CurveSegment`,
-one per element, each evaluated once per call for all its points).  A call on
-N points therefore costs O(N) numpy work plus one Python step per *spline
-element hit*, never per point.
+elements in one numpy pass, and spline curve segments (:class:`CurveSegment`).
+Curve segments are evaluated in batches (:class:`CurveBatch`): all elements that
+lie on one curve and take u(s) from one arc-length table (the corner blends of a
+path share both, see :func:`controller.path.blend.blend_segments`) are evaluated
+in one pass for all their points; a spline element with its own table is a batch
+of one.  A call on N points therefore costs O(N) numpy work plus one Python step
+per *batch hit*, never per point.
 """
 
 from __future__ import annotations
@@ -28,6 +31,10 @@ class CurveSegment:
     curve : PiecewiseCurve
     u_a, u_b : float
         Parameter range of this element.
+
+    ``shared_table`` is the arc-length table u(s) is taken from and ``s0_mm`` the s of
+    u_a in it: the segment's own table and 0 here; segments with the same curve and the
+    same shared table are evaluated together (:class:`CurveBatch`).
     """
 
     def __init__(self, curve: PiecewiseCurve, u_a: float, u_b: float):
@@ -35,6 +42,7 @@ class CurveSegment:
         self.u_a, self.u_b = float(u_a), float(u_b)
         self.table = ArcLengthTable(curve, u_a, u_b)
         self.length_mm = self.table.length_mm
+        self.shared_table, self.s0_mm = self.table, 0.0
 
     def u_of_s(self, s_mm: np.ndarray, newton: bool = False) -> np.ndarray:
         """Curve parameter at local arc length ``s_mm`` (N,)."""
@@ -42,20 +50,78 @@ class CurveSegment:
 
     def evaluate(self, s_mm: np.ndarray, order: int) -> list[np.ndarray]:
         """[pos, T, K, Q][:order + 1] at local arc length ``s_mm`` (N,), each (N, 3)."""
-        u = self.u_of_s(s_mm)
-        if self.u_b < self.curve.u_end:  # the end of a split element belongs to its own span
-            u = np.minimum(u, np.nextafter(self.u_b, -np.inf))
-        d = self.curve.derivatives(u, max(order, 1))
+        s = np.asarray(s_mm, float)
+        return CurveBatch([self]).evaluate(np.zeros(len(s), np.intp), s, order)
+
+
+def table_u_of_s(table: ArcLengthTable, s_local: np.ndarray, s0, length, u_a, u_b,
+                 newton: bool = False) -> np.ndarray:
+    """u at local arc length ``s_local`` of the part [u_a, u_b] of ``table`` that begins at s0.
+
+    ``s0``, ``length``, ``u_a``, ``u_b``: scalars or arrays like ``s_local`` (one segment
+    per point).  The part's s is clipped to [0, length]; the table's verified inverse is
+    evaluated directly unless ``newton`` or the table has unverified intervals (then
+    :meth:`ArcLengthTable.u_of_s`).  For a segment's own table (s0 = 0, the whole range)
+    this is exactly ``table.u_of_s``.
+    """
+    s = np.clip(np.asarray(s_local, float), 0.0, length) + s0
+    if newton or table.bad_interval.any():
+        u = table.u_of_s(s, newton=newton)
+    else:
+        u = table._inverse(s)
+    return np.clip(u, u_a, u_b)
+
+
+class CurveBatch:
+    """Curve segments on one curve whose u(s) comes from one arc-length table, evaluated together.
+
+    Parameters
+    ----------
+    segments : list of CurveSegment
+        All with the same ``curve`` and ``shared_table``; a point of segment ``j`` (its
+        index in this list) at local arc length s is at s0_mm[j] + s in that table.
+    """
+
+    def __init__(self, segments: list[CurveSegment]):
+        first = segments[0]
+        self.curve, self.table = first.curve, first.shared_table
+        self.u_a = np.array([seg.u_a for seg in segments], float)
+        self.u_b = np.array([seg.u_b for seg in segments], float)
+        self.s0_mm = np.array([seg.s0_mm for seg in segments], float)
+        self.length_mm = np.array([seg.length_mm for seg in segments], float)
+        # the end of a split element belongs to its own span: u stays below u_b there
+        self.u_cap = np.where(self.u_b < self.curve.u_end, np.nextafter(self.u_b, -np.inf), np.inf)
+        self.single = len(segments) == 1
+        freeze(self.u_a, self.u_b, self.s0_mm, self.length_mm, self.u_cap)
+
+    def _per_point(self, values: np.ndarray, j: np.ndarray):
+        return values[0] if self.single else values.take(j)
+
+    def evaluate(self, j: np.ndarray, s_local_mm: np.ndarray, order: int) -> list[np.ndarray]:
+        """[pos, T, K, Q][:order + 1] at local arc length ``s_local_mm`` (N,) of segments ``j`` (N,)."""
+        u_a, u_b = self._per_point(self.u_a, j), self._per_point(self.u_b, j)
+        u = table_u_of_s(self.table, s_local_mm, self._per_point(self.s0_mm, j),
+                         self._per_point(self.length_mm, j), u_a, u_b)
+        u = np.minimum(u, self._per_point(self.u_cap, j), out=u)
         if order == 0:
-            return [d[0]]
+            return self.curve.derivatives(u, 0)[:1]
+        d = self.curve.derivatives(u, order)
         speed = np.sqrt(np.einsum("ij,ij->i", d[1], d[1]))
+        # zero speed (coincident control points), relative to the largest speed of the
+        # segment among this call's points: no point can qualify unless it does relative to
+        # the largest speed of all points (cheap test first)
         stalled = speed <= 1e-12 * (1.0 + np.max(speed))
+        if stalled.any() and not self.single:
+            largest = np.zeros(len(self.u_a))
+            np.maximum.at(largest, j, speed)
+            stalled &= speed <= 1e-12 * (1.0 + largest.take(j))
         if stalled.any():
-            # zero speed (coincident control points): the tangent is the limit from
-            # inside the element; the position stays at the exact parameter.
-            width = self.u_b - self.u_a
-            nudged = np.where(u[stalled] < 0.5 * (self.u_a + self.u_b), 1.0, -1.0) * 1e-7 * width
-            dn = self.curve.derivatives(u[stalled] + nudged, max(order, 1))
+            # the tangent is the limit from inside the element; the position stays at the
+            # exact parameter
+            lo, hi = (x if self.single else x[stalled] for x in (u_a, u_b))
+            us = u[stalled]
+            nudged = np.where(us < 0.5 * (lo + hi), 1.0, -1.0) * 1e-7 * (hi - lo)
+            dn = self.curve.derivatives(us + nudged, order)
             for k in range(1, len(d)):
                 d[k][stalled] = dn[k]
         return [d[0]] + s_derivatives(d, order)
@@ -122,8 +188,24 @@ class Geometry:
         # sorted call from e0 to e1 is within one family if e1 <= run_end[e0]
         ends = np.r_[np.flatnonzero(np.diff(self.family)), len(self.family) - 1].astype(np.intp)
         self._run_end = ends[np.searchsorted(ends, np.arange(len(self.family)))]
+        # curve elements: the batch each is evaluated in and its index in that batch
+        # (elements on one curve with one shared u(s) table form one batch)
+        self._batches: list[CurveBatch] = []
+        self._curve_batch = np.full(len(self.family), -1, np.intp)
+        self._curve_index = np.full(len(self.family), -1, np.intp)
+        if curves:
+            keys: dict[tuple[int, int], list[int]] = {}
+            for m, seg in enumerate(curves):
+                keys.setdefault((id(seg.curve), id(seg.shared_table)), []).append(m)
+            batch_of, index_of = np.empty(len(curves), np.intp), np.empty(len(curves), np.intp)
+            for b, members in enumerate(keys.values()):
+                self._batches.append(CurveBatch([curves[m] for m in members]))
+                batch_of[members], index_of[members] = b, np.arange(len(members))
+            is_curve = self.family == CURVE
+            self._curve_batch[is_curve] = batch_of[self.member[is_curve]]
+            self._curve_index[is_curve] = index_of[self.member[is_curve]]
         freeze(self.family, self.member, self.s_start_mm, self.length_mm, self._line_start,
-               self._line_dir, self._run_end)
+               self._line_dir, self._run_end, self._curve_batch, self._curve_index)
 
     @property
     def n_elements(self) -> int:
@@ -184,19 +266,25 @@ class Geometry:
             for k in range(order + 1):
                 out[k][arc_sel] = values[k]
         if curve_sel is not None and curve_sel.size:
-            self._evaluate_curves(element, s_local_mm, order, curve_sel, sorted_input, out)
+            self._evaluate_curves(element, s_local_mm, order, curve_sel, curve_sel.size == n, out)
         return out
 
-    def _evaluate_curves(self, element, s_local_mm, order, sel, sorted_input, out) -> None:
+    def _evaluate_curves(self, element, s_local_mm, order, sel, every_point, out) -> None:
+        """Curve points ``sel`` (all points if ``every_point``): one pass per batch hit."""
         el = element.take(sel)
-        if el[0] == el[-1] and (sorted_input or np.all(el == el[0])):
-            groups = [(el[0], sel)]
+        batch, index = self._curve_batch.take(el), self._curve_index.take(el)
+        if len(self._batches) == 1 or (batch == batch[0]).all():
+            groups = [(int(batch[0]), None)]
         else:
-            order_idx = np.arange(len(el)) if sorted_input else np.argsort(el, kind="stable")
-            sorted_el = el[order_idx]
-            cuts = np.flatnonzero(np.diff(sorted_el)) + 1
-            groups = [(sorted_el[g[0]], sel[order_idx[g]]) for g in np.split(np.arange(len(el)), cuts)]
-        for e, pts in groups:
-            values = self.curves[self.member[e]].evaluate(s_local_mm[pts], order)
+            order_idx = np.argsort(batch, kind="stable")
+            cuts = np.flatnonzero(np.diff(batch.take(order_idx))) + 1
+            groups = [(int(batch[g[0]]), g) for g in np.split(order_idx, cuts)]
+        for b, g in groups:
+            if g is None:
+                values = self._batches[b].evaluate(index, s_local_mm.take(sel), order)
+                pts = slice(None) if every_point else sel
+            else:
+                pts = sel.take(g)
+                values = self._batches[b].evaluate(index.take(g), s_local_mm.take(pts), order)
             for k in range(order + 1):
                 out[k][pts] = values[k]

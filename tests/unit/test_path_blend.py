@@ -299,6 +299,41 @@ def test_settings_validation():
         PathSettings(rounding_tolerance_mm=float("nan"))
 
 
+# --- evaluation: all blends in one batch -------------------------------------------------------
+
+def test_blends_are_evaluated_in_one_batch_with_the_per_element_numbers():
+    """Blends, a BSPLINE and arcs on one path, unsorted s: the batched evaluation gives exactly the
+    numbers of evaluating each curve element on its own, and matches a blend built on its own
+    (own curve and arc-length table) to the table's tolerance."""
+    text = ("G642 CTOL=0.05 G1 X10 F1000\nY10\nX0 Y12\nG2 X-4 Y8 CR=4\nG1 X-4 Y0\nX-8 Y3\n"
+            "BSPLINE X-12 Y5\nX-14 Y0\nX-16 Y4\nG1 X-20 Y4\nY-2\nX-14 Y-3\nM30")
+    path, _ = path_of(text)
+    geo, t = path.geometry, path.element_table
+    blends = blend_elements(path)
+    assert len(blends) >= 4 and len(geo._batches) == 2  # one batch of blends, one for the BSPLINE
+    rng = np.random.default_rng(3)
+    s = rng.permutation(np.concatenate([rng.uniform(0, path.length_mm, 3000), t.s_start_mm, [path.length_mm]]))
+    got = path.evaluate(s, 3)
+    e = path.element_at(s)
+    local = np.clip(s - t.s_start_mm[e], 0.0, t.length_mm[e])
+    for el in np.flatnonzero(geo.family == 2):
+        pts = np.flatnonzero(e == el)
+        ref = geo.curves[geo.member[el]].evaluate(local[pts], 3)
+        for k in range(4):
+            np.testing.assert_array_equal(got[k][pts], ref[k])
+    # against one blend as its own curve (zhao_curve, own table): same geometry
+    from controller.path.blend import plan_blend, zhao_curve
+    from controller.path.elements import CurveSegment
+
+    el = blends[1]
+    b = plan_blend(path.blocks, int(t.first_block[el]), int(t.first_block[el]) + 1, path.settings)
+    own = CurveSegment(zhao_curve(b.corner_mm, b.direction_in, b.direction_out, b.d2_mm), 0.0, 1.0)
+    assert own.length_mm == pytest.approx(t.length_mm[el], abs=1e-12)
+    sl = np.linspace(0.0, t.length_mm[el], 101)[:-1]  # the end is the next element's
+    for x, y in zip(path.evaluate(t.s_start_mm[el] + sl, 3), own.evaluate(sl, 3)):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-10 * np.abs(y).max())
+
+
 # --- property: random polylines ------------------------------------------------------------------
 
 @st.composite
