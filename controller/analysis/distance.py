@@ -413,7 +413,9 @@ def _pick(index: PolylineIndex, q: np.ndarray, dist2: np.ndarray, seg: np.ndarra
     j = np.argmin(dist2, axis=1)
     tie = dist2 == dist2[rows, j][:, None]
     tie &= seg != seg[rows, j][:, None]
-    n_tie = np.count_nonzero(tie, axis=1)
+    n_tie = tie[:, 0].astype(np.int8)  # column sums: a reduction over 4-5 columns is slow
+    for c in range(1, tie.shape[1]):
+        n_tie += tie[:, c]
     one = np.flatnonzero(n_tie == 1)  # the usual case: the two segments of a shared vertex
     if one.size:
         other = np.argmax(tie[one], axis=1)
@@ -466,11 +468,15 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
         is_anchor = np.zeros(n, bool)
         is_anchor[anchors] = True
         active = np.flatnonzero(~is_anchor)
+        low, high = -_WALK_HALF, _WALK_HALF
     else:
         guess = np.clip(guess.astype(np.int64), 0, n_seg - 1)  # a copy: the walk moves it
         active = np.arange(n)
+        # a caller's guess (the segment where the point's s falls) errs by −1, not +1: at a
+        # vertex the segment before it may win, and an actual point lags behind its s
+        low, high = -_WALK_HALF, _WALK_HALF - 1
     n_walk = active.size
-    offsets = np.arange(-_WALK_HALF, _WALK_HALF + 1)
+    offsets = np.arange(low, high + 1)
     chunk = max(1, min(budget, _CACHE_PAIRS) // offsets.size)
     to_tree = []
     for step in range(_WALK_STEPS):
@@ -486,8 +492,8 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
             rows = np.arange(len(ids))
             bs, bu = seg[rows, j], u[rows, j]
             d = np.sqrt(dist2[rows, j])
-            settled = (((bs == 0) | (bs - 1 >= g - _WALK_HALF))
-                       & ((bs == n_seg - 1) | (bs + 1 <= g + _WALK_HALF)))
+            settled = (((bs == 0) | (bs - 1 >= g + low))
+                       & ((bs == n_seg - 1) | (bs + 1 <= g + high)))
             piece = bs if n_piece is None else (
                 piece_start[bs] + np.minimum((bu * n_piece[bs]).astype(np.int64), n_piece[bs] - 1))
             certified = settled & (separation[piece] - d >= d + _ROUND_MM)
@@ -767,8 +773,8 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
     out_s = np.take(s_v, seg) + u * (np.take(s_v, seg + 1) - np.take(s_v, seg))  # the polyline foot
     out_f = np.take(pos, seg, axis=0)
     b = np.take(pos, seg + 1, axis=0)
-    on_a = np.all(p == out_f, axis=1)
-    on_b = ~on_a & np.all(p == b, axis=1)
+    on_a = (p[:, 0] == out_f[:, 0]) & (p[:, 1] == out_f[:, 1]) & (p[:, 2] == out_f[:, 2])
+    on_b = ~on_a & (p[:, 0] == b[:, 0]) & (p[:, 1] == b[:, 1]) & (p[:, 2] == b[:, 2])
     out_s[on_a] = s_v[seg[on_a]]
     out_s[on_b] = s_v[seg[on_b] + 1]
     out_f[on_b] = b[on_b]
