@@ -317,15 +317,19 @@ def _separation(index: PolylineIndex) -> np.ndarray:
     out = reach - index.half_max_mm - piece_half - _ROUND_MM
     if reach > 0.0:
         pairs = index.tree.query_pairs(reach, output_type="ndarray")
-        pairs = pairs[np.abs(seg[pairs[:, 0]] - seg[pairs[:, 1]]) >= 2]
+        if index.n_piece is None:  # pieces are segments
+            pairs = pairs[np.abs(pairs[:, 0] - pairs[:, 1]) >= 2]
+        else:
+            pairs = pairs[np.abs(seg[pairs[:, 0]] - seg[pairs[:, 1]]) >= 2]
         src = np.concatenate([pairs[:, 0], pairs[:, 1]])
         dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
-        mid = index.tree.data
+        dst_seg = dst if index.n_piece is None else seg[dst]
+        mid = index.tree.data  # the midpoints in piece order
         bound = np.empty(src.size)
         chunk = _CACHE_PAIRS
         for lo in range(0, src.size, chunk):
             sl = slice(lo, lo + chunk)
-            dist2, _ = _project_candidates(np.take(mid, src[sl], axis=0), index.table, seg[dst[sl]][:, None])
+            dist2, _ = _project_candidates(np.take(mid, src[sl], axis=0), index.table, dst_seg[sl, None])
             bound[sl] = np.sqrt(dist2[:, 0]) - piece_half[src[sl]]
         np.minimum.at(out, src, bound)
     return _readonly(np.maximum(out, 0.0))
@@ -691,7 +695,7 @@ def _newton_refine(curve: Curve, p: np.ndarray, seg: np.ndarray, s0: np.ndarray)
     step = np.maximum(1e-3 * (np.take(s_v, seg + 1) - np.take(s_v, seg)), 1e-6 + 1e-12 * np.abs(s0))
     s = s0.copy()
     foot = np.empty((s.size, 3))
-    active = None  # all points
+    active = None  # all points (the first step)
     exact = []  # points whose C(s) is evaluated at the end
     for _ in range(_NEWTON_STEPS):
         if active is None:
@@ -701,15 +705,19 @@ def _newton_refine(curve: Curve, p: np.ndarray, seg: np.ndarray, s0: np.ndarray)
             lo_a, hi_a = lo[active], hi[active]
         delta, c0, d1 = _newton_step(curve, pa, sa, step_a)
         s_new = np.clip(sa - delta, lo_a, hi_a)
+        moved = s_new - sa
+        c0 = c0 + moved[:, None] * d1  # C at s_new, to first order (kept where the step was tiny)
         # converged once the parameter moves by less than 1e-10 mm (a tenth of a nanometre)
         done = np.abs(delta) <= 1e-10 + 1e-13 * np.abs(s_new)
-        moved = s_new - sa
-        taylor = done & (np.abs(moved) <= 1e-11)
-        ids = np.arange(s.size) if active is None else active
-        s[ids] = s_new
-        foot[ids[taylor]] = c0[taylor] + moved[taylor, None] * d1[taylor]
-        exact.append(ids[done & ~taylor])
-        active = ids[~done]
+        evaluate = done & (np.abs(moved) > 1e-11)
+        if active is None:
+            s[:], foot[:] = s_new, c0
+            exact.append(np.flatnonzero(evaluate))
+            active = np.flatnonzero(~done)
+        else:
+            s[active], foot[active] = s_new, c0
+            exact.append(active[evaluate])
+            active = active[~done]
         if active.size == 0:
             break
     exact.append(active)
@@ -779,14 +787,15 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
     out_s[on_b] = s_v[seg[on_b] + 1]
     out_f[on_b] = b[on_b]
     todo = np.flatnonzero(~(on_a | on_b))
+    everything = todo.size == len(p)
     # chunks of 32k points keep the Newton temporaries in cache (0.26 s -> 0.19 s for 5e5 points)
     chunk = max(1, min(budget_pairs, _NEWTON_CHUNK))
     for lo in range(0, todo.size, chunk):
-        ids = todo[lo:lo + chunk]
-        q, sg = np.take(p, ids, axis=0), seg[ids]
+        ids = slice(lo, lo + chunk) if everything else todo[lo:lo + chunk]
+        q, sg = (p[ids], seg[ids]) if everything else (np.take(p, ids, axis=0), seg[ids])
         s, foot = _newton_refine(curve, q, sg, out_s[ids])
         # the smaller of |C(s) − p| and the two vertex distances (the first of equal ones)
-        a_k, b_k = np.take(pos, sg, axis=0), np.take(b, ids, axis=0)
+        a_k, b_k = out_f[ids], b[ids]
         best = _norm2(foot - q)
         d_a, d_b = _norm2(a_k - q), _norm2(b_k - q)
         use_a = d_a < best
