@@ -85,11 +85,22 @@ def test_cli_writes_metrics_trace_and_plots(tmp_path, capsys):
     assert main(["simulate", str(prog), "-m", "kx10", "--out", str(out), "--trace", "--plot"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["cycle_time_s"] > 0 and metrics["program"] == str(prog)
-    header = (out / "trace.csv").read_text().splitlines()[0]
-    assert header == "t_s,x_mm,y_mm,z_mm,feed_mm_s,line,x_act_mm,y_act_mm,z_act_mm"
+    lines = (out / "trace.csv").read_text().splitlines()
+    assert lines[0] == "t_s,x_mm,y_mm,z_mm,feed_mm_s,line,x_act_mm,y_act_mm,z_act_mm"
+    assert len(lines) - 1 == metrics["ipo_cycles"]  # every IPO cycle, written while it ran
+    last = [float(v) for v in lines[-1].split(",")]
+    assert last[0] == pytest.approx(metrics["cycle_time_s"]) and last[1:4] == pytest.approx([20, 5, 0])
     assert (out / "feed.png").stat().st_size > 1000 and (out / "contour.png").stat().st_size > 1000
     assert not list(out.glob(".*.tmp"))
     assert "cycle time" in capsys.readouterr().out
+
+
+def test_a_failing_run_with_trace_leaves_no_trace_file(tmp_path):
+    prog = tmp_path / "p.mpf"
+    prog.write_text("G1 X10 F3000\nG2 X5 CR=1\nM30\n")  # the arc cannot close: a path error
+    out = tmp_path / "out"
+    assert main(["simulate", str(prog), "--out", str(out), "--trace"]) == 2
+    assert not list(out.glob("*")) and not list(out.glob(".*"))
 
 
 def test_cli_bad_program_exit_2_and_unwritable_output_exit_3(tmp_path, capsys):
