@@ -139,6 +139,56 @@ def test_bounding_box_of_spline_is_tight():
     assert np.all(lo <= pos.min(axis=0) + 1e-12) and np.all(hi >= pos.max(axis=0) - 1e-12)
 
 
+def test_bounding_box_of_blends_is_exact():
+    """A diamond in G642: at each corner the blend's apex (ε from the corner on the bisector, tangent
+    normal to it) is the extreme, so the box is 10 − ε; the start point (0, −10) is on the path."""
+    eps = 0.5
+    m = BlockMaker(start_mm=(0, -10, 0))
+    m.set_modal(path_mode=PathMode.ROUND_TOLERANCE, contour_tolerance_mm=eps)
+    for p in [(10, 0, 0), (0, 10, 0), (-10, 0, 0), (0, -10, 0), (5, -5, 0)]:
+        m.line(p)
+    path = build_path(m.blocks)
+    assert int(np.sum(path.geometry.family == 2)) == 4
+    lo, hi = path.bounding_box()
+    np.testing.assert_allclose(hi, (10 - eps, 10 - eps, 0), atol=1e-12)
+    np.testing.assert_allclose(lo, (-10 + eps, -10, 0), atol=1e-12)
+
+
+@pytest.mark.parametrize("kind, degree, weighted", [(SplineKind.BSPLINE, 2, False), (SplineKind.BSPLINE, 3, True),
+                                                     (SplineKind.NURBS, 5, False), (SplineKind.NURBS, 4, True),
+                                                     (SplineKind.ASPLINE, 3, False)])
+def test_bounding_box_of_curve_elements_matches_a_refined_search(kind, degree, weighted):
+    """Closed form (cubic), PPoly roots (degree 4, 5) and rational curves: every axis extreme of every
+    curve element against dense samples refined by Brent's method, to 1e-9 mm."""
+    from scipy.optimize import minimize_scalar
+
+    from controller.path.extent import curve_extremes
+
+    rng = np.random.default_rng(degree + 10 * weighted)
+    m = BlockMaker()
+    for p in np.cumsum(rng.normal(0.0, 3.0, (12, 3)), axis=0):
+        m.spline(p, kind, degree=degree, weight=float(rng.uniform(0.3, 3.0)) if weighted else 1.0)
+    path = build_path(m.blocks)
+    geo = path.geometry
+    assert geo.curves[0].curve.rational == weighted
+    for e in np.flatnonzero(geo.family == 2):
+        seg = geo.curves[geo.member[e]]
+        box = curve_extremes(seg.curve, np.array([seg.u_a]), np.array([seg.u_b]))
+        s = np.linspace(0.0, seg.length_mm, 4001)
+        pos = seg.evaluate(s, 0)[0]
+        for axis in range(3):
+            for sign in (1.0, -1.0):
+                i = int(np.argmax(sign * pos[:, axis]))
+                res = minimize_scalar(lambda x: -sign * seg.evaluate(np.array([x]), 0)[0][0, axis],
+                                      bounds=(s[max(i - 1, 0)], s[min(i + 1, len(s) - 1)]), method="bounded",
+                                      options={"xatol": 1e-12})
+                best = max(sign * pos[i, axis], -res.fun)
+                assert np.max(sign * box[:, axis]) == pytest.approx(best, abs=1e-9)
+    lo, hi = path.bounding_box()
+    pos = path.evaluate(np.linspace(0, path.length_mm, 100001), 0)[0]
+    assert np.all(lo <= pos.min(axis=0) + 1e-12) and np.all(hi >= pos.max(axis=0) - 1e-12)
+
+
 def test_arrays_are_read_only_and_settings_come_from_the_machine():
     path, _ = _mixed()
     for arr in (path.block_s_mm, path.element_table.s_start_mm, path.joint_table.tangent_in,
