@@ -79,6 +79,11 @@ _ANCHOR_STEP = 16
 _WALK_HALF = 2
 _WALK_STEPS = 6
 _SEPARATION_REACH = 3.0
+# more pairs of midpoints within the reach than this per piece (1.5-3 on the stellabee1 path and
+# CAM points, more on coarse rasters; estimated from every _PAIR_SAMPLE_STEP-th midpoint) and the
+# ordered search is not used: it bounds the pairs' memory (16 bytes each)
+_MAX_PAIRS_PER_PIECE = 32
+_PAIR_SAMPLE_STEP = 64
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -294,13 +299,15 @@ class PolylineIndex:
         tree = cKDTree(mid, balanced_tree=False)
         return cls(curve, tree, _readonly(seg), half, table, None if n_piece is None else _readonly(n_piece))
 
-    def separation(self) -> np.ndarray:
+    def separation(self) -> np.ndarray | None:
         """Lower bound (P,) of the distance of each piece to every segment that is not its own
         segment or one of the two next to it, capped near half_max; computed once, then cached.
 
         For piece p (midpoint m, half-length h) of segment j: a segment k with |k − j| ≥ 2 having
         a piece whose midpoint is within R = ``_SEPARATION_REACH`` half_max of m is at least
-        dist(m, segment k) − h away; any other is at least R − h − half_max away.
+        dist(m, segment k) − h away; any other is at least R − h − half_max away.  None if the
+        midpoints are so crowded (many pieces on top of each other) that the pairs within R
+        would not fit in memory (a sample of them estimates the count): then no ordered search.
         """
         if "separation" not in self._cache:
             self._cache["separation"] = _separation(self)
@@ -316,22 +323,22 @@ def _separation(index: PolylineIndex) -> np.ndarray:
     reach = _SEPARATION_REACH * index.half_max_mm
     out = reach - index.half_max_mm - piece_half - _ROUND_MM
     if reach > 0.0:
+        sample = index.tree.data[::_PAIR_SAMPLE_STEP]
+        around = index.tree.query_ball_point(sample, reach, return_length=True)
+        if _PAIR_SAMPLE_STEP * (int(around.sum()) - sample.shape[0]) / 2 > _MAX_PAIRS_PER_PIECE * seg.size:
+            return None
         pairs = index.tree.query_pairs(reach, output_type="ndarray")
         if index.n_piece is None:  # pieces are segments
             pairs = pairs[np.abs(pairs[:, 0] - pairs[:, 1]) >= 2]
         else:
             pairs = pairs[np.abs(seg[pairs[:, 0]] - seg[pairs[:, 1]]) >= 2]
-        src = np.concatenate([pairs[:, 0], pairs[:, 1]])
-        dst = np.concatenate([pairs[:, 1], pairs[:, 0]])
-        dst_seg = dst if index.n_piece is None else seg[dst]
         mid = index.tree.data  # the midpoints in piece order
-        bound = np.empty(src.size)
-        chunk = _CACHE_PAIRS
-        for lo in range(0, src.size, chunk):
-            sl = slice(lo, lo + chunk)
-            dist2, _ = _project_candidates(np.take(mid, src[sl], axis=0), index.table, dst_seg[sl, None])
-            bound[sl] = np.sqrt(dist2[:, 0]) - piece_half[src[sl]]
-        np.minimum.at(out, src, bound)
+        for lo in range(0, pairs.shape[0], _CACHE_PAIRS):
+            for a, b in ((0, 1), (1, 0)):  # both pieces of each pair
+                src, dst = pairs[lo:lo + _CACHE_PAIRS, a], pairs[lo:lo + _CACHE_PAIRS, b]
+                dst_seg = dst if index.n_piece is None else seg[dst]
+                dist2, _ = _project_candidates(np.take(mid, src, axis=0), index.table, dst_seg[:, None])
+                np.minimum.at(out, src, np.sqrt(dist2[:, 0]) - piece_half[src])
     return _readonly(np.maximum(out, 0.0))
 
 
@@ -669,7 +676,8 @@ def _search(p: np.ndarray, reference: Curve | PolylineIndex, s_hint_mm, window_m
             raise ValueError(f"s_hint_mm must have N = {len(p)} entries and window_mm must be >= 0")
         return _window_search(curve, p, hint, float(window_mm), budget_pairs)
     index = reference if isinstance(reference, PolylineIndex) else PolylineIndex.build(curve)
-    if len(p) >= _WALK_MIN_POINTS and 4 * len(p) >= index.piece_segment.size:
+    if (len(p) >= _WALK_MIN_POINTS and 4 * len(p) >= index.piece_segment.size
+            and index.separation() is not None):
         if guess is not None:
             guess = np.asarray(guess).reshape(-1)
             if guess.size != len(p):

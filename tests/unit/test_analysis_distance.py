@@ -306,3 +306,24 @@ def test_ordered_walk_resolves_three_way_ties_like_the_tree():
     seg, _ = distance._tree_search(index, q, distance.DEFAULT_BUDGET_PAIRS)
     np.testing.assert_array_equal(walk.segment, seg)
     assert np.all(walk.segment[at] == 1000) and np.all(walk.distance_mm[at] == 0.0)
+
+
+def test_crowded_midpoints_skip_the_separation():
+    # a pecking cycle: 4000 segments up and down the same 1 mm line, then a normal pass; the
+    # midpoint pairs would be quadratic in number, so the ordered search steps aside for the tree
+    from controller.analysis import distance
+
+    pecks = np.zeros((4001, 3))
+    pecks[1::2, 2] = -1.0
+    x = np.linspace(0.1, 50.0, 500)
+    pts = np.vstack([pecks, np.column_stack([x, 0 * x, 0 * x])])
+    curve = Curve.from_points(pts)
+    index = PolylineIndex.build(curve)
+    assert index.separation() is None
+    rng = np.random.default_rng(13)
+    k = np.sort(rng.integers(0, curve.n_segments, 25_000))
+    q = curve.pos_mm[k] + rng.normal(0.0, 0.01, (k.size, 3))
+    proj = project_to_polyline(q, index)
+    seg, _ = distance._tree_search(index, q, distance.DEFAULT_BUDGET_PAIRS)
+    np.testing.assert_array_equal(proj.segment, seg)
+    assert PolylineIndex.build(raster_curve()).separation() is not None
