@@ -27,6 +27,18 @@ All the work is vectorised in chunks of at most ``budget`` (point, candidate) pa
 stays bounded (about 150 bytes per pair) for any N; the chunks are also kept to ~16k pairs so
 that the temporaries stay in the CPU cache (3× faster per pair than 250k-pair chunks).
 
+**Points in path order** (≥ 20,000 of them; the profiles of a run: path samples, CAM points, IPO
+samples) mostly skip the tree, whose queries are then the dominant cost: every 16th point (an
+*anchor*) is asked to the tree, the others start from a segment guessed between the anchors (or
+given by the caller: ``segment_guess``) and *walk* along the segment indices, measuring ±2
+segments around the guess, until the best one has both neighbours measured.  Its foot f, at
+distance d, is the global nearest when d ≤ σ − d, σ being the *separation* of f's piece: a lower
+bound, computed once per index from one ``query_pairs`` of the midpoints, of the piece's distance
+to every segment other than its own and the two next to it (so every such segment is at least
+σ − d from p).  The rest (far points, passes closer than 2d, unordered input) go to the tree.
+Equal distances (a foot on a shared vertex) are resolved as the tree's candidate order does, by
+the nearer piece midpoint, so the answers are the tree search's.
+
 Windowed search (``s_hint_mm``, ``window_mm``): only the segments whose parameter range meets
 [s_hint − w, s_hint + w] are candidates.  This is the "same place on the path" distance, e.g. the
 actual tool point against the commanded path near the commanded s, which cannot jump to another
@@ -42,7 +54,10 @@ sag (κh²/8: 8 µm for h = 0.05 mm on a 40 µm corner radius) is not negligible
 Starting from the polyline foot, the parameter is refined by a few vectorised Newton steps on
 g(s) = (C(s) − p)·C'(s) = 0, the derivatives from central differences of ``evaluate`` (step
 1e-3 of the local sample spacing; iterations stop when s moves by less than 1e-10 mm), each
-step clamped to the bracket [s_{i−1}, s_{i+2}] around the polyline's nearest segment i.  The answer is the smaller of |C(s*) − p| and the distances to the
+step clamped to the bracket [s_{i−1}, s_{i+2}] around the polyline's nearest segment i (3
+evaluations per step, vectorised in chunks of 32k points; C at the last, sub-1e-11 mm step is
+extrapolated to first order).  A point on a vertex is at distance 0 (the vertices lie on C).
+The answer is the smaller of |C(s*) − p| and the distances to the
 segment's two vertices (which lie on C), so it is never worse than the vertex sampling.  It is the
 exact curve distance when the curve's closest point lies in that bracket, which holds when the
 sample spacing is small against the curvature radius and the distance (the usual case).

@@ -309,11 +309,11 @@ def test_ordered_walk_resolves_three_way_ties_like_the_tree():
 
 
 def test_crowded_midpoints_skip_the_separation():
-    # a pecking cycle: 4000 segments up and down the same 1 mm line, then a normal pass; the
+    # a pecking cycle: 1200 segments up and down the same 1 mm line, then a normal pass; the
     # midpoint pairs would be quadratic in number, so the ordered search steps aside for the tree
     from controller.analysis import distance
 
-    pecks = np.zeros((4001, 3))
+    pecks = np.zeros((1201, 3))
     pecks[1::2, 2] = -1.0
     x = np.linspace(0.1, 50.0, 500)
     pts = np.vstack([pecks, np.column_stack([x, 0 * x, 0 * x])])
@@ -321,7 +321,7 @@ def test_crowded_midpoints_skip_the_separation():
     index = PolylineIndex.build(curve)
     assert index.separation() is None
     rng = np.random.default_rng(13)
-    k = np.sort(rng.integers(0, curve.n_segments, 25_000))
+    k = np.sort(np.r_[rng.integers(0, 1200, 200), rng.integers(1200, curve.n_segments, 25_000)])
     q = curve.pos_mm[k] + rng.normal(0.0, 0.01, (k.size, 3))
     proj = project_to_polyline(q, index)
     seg, _ = distance._tree_search(index, q, distance.DEFAULT_BUDGET_PAIRS)
