@@ -376,9 +376,10 @@ def _result(curve: Curve, p: np.ndarray, seg: np.ndarray, u: np.ndarray) -> Proj
 def _tree_search(index: PolylineIndex, p: np.ndarray, budget: int) -> tuple[np.ndarray, np.ndarray]:
     """Exact nearest segment and its u for points p (N, 3) with the certificate of the docstring.
 
-    The first round asks only for the midpoints within 2 half_max (a bounded query is ~2.5x
-    cheaper): a point whose best distance is at most half_max is certified by the radius when
-    fewer than k midpoints lie inside it, else by the k-th.  Single-threaded, in cache-sized chunks.
+    The first round asks only for the midpoints within R = 2 half_max + 2 d90 (a bounded query is
+    ~2.5x cheaper; d90: the 90th percentile of the distances of a sample of the points): a point
+    whose best distance is at most R − half_max is certified by the radius when fewer than k
+    midpoints lie inside it, else by the k-th.  Single-threaded, in cache-sized chunks.
     """
     table = index.table
     n_pieces = index.piece_segment.size
@@ -387,7 +388,7 @@ def _tree_search(index: PolylineIndex, p: np.ndarray, budget: int) -> tuple[np.n
     best_u = np.zeros(len(p))
     todo = np.arange(len(p))
     k = min(_FIRST_K, n_pieces)
-    radius = 2.0 * half if half > 0.0 else np.inf
+    radius = 2.0 * half + 2.0 * _typical_distance(index, p, k) if half > 0.0 else np.inf
     while todo.size:
         failed = []
         chunk = max(1, min(budget, _CACHE_PAIRS) // k)
@@ -415,6 +416,18 @@ def _tree_search(index: PolylineIndex, p: np.ndarray, budget: int) -> tuple[np.n
         k = min(4 * k, n_pieces)
         radius = np.inf
     return best_seg, best_u
+
+
+def _typical_distance(index: PolylineIndex, p: np.ndarray, k: int) -> float:
+    """90th percentile of the distances of up to 256 of the points p (0 for fewer than 1024
+    points), from their k nearest midpoints (upper bounds of the distances: enough here)."""
+    if len(p) < 1024:
+        return 0.0
+    sample = p[::len(p) // 256]
+    _, piece = index.tree.query(sample, k=k)
+    seg = index.piece_segment[np.minimum(piece.reshape(len(sample), k), index.piece_segment.size - 1)]
+    dist2, _ = _project_candidates(sample, index.table, seg)
+    return float(np.sqrt(np.quantile(dist2.min(axis=1), 0.9)))
 
 
 def _midpoint_dist2(index: PolylineIndex, q: np.ndarray, seg: np.ndarray) -> np.ndarray:
@@ -478,22 +491,36 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
     """
     curve = index.curve
     n, n_seg = len(p), curve.n_segments
-    table, s_v = index.table, curve.s_mm
+    table = index.table
     separation = index.separation()
     n_piece = index.n_piece
     piece_start = None if n_piece is None else np.cumsum(n_piece) - n_piece
+
+    def certifiable(q: np.ndarray, seg: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """d <= separation of the foot's piece − d (+ slack)."""
+        piece = seg if n_piece is None else (
+            piece_start[seg] + np.minimum((u * n_piece[seg]).astype(np.int64), n_piece[seg] - 1))
+        return separation[piece] - d >= d + _ROUND_MM
+
     best_seg = np.zeros(n, np.int64)
     best_u = np.zeros(n)
     if guess is None:
         anchors = np.unique(np.r_[np.arange(0, n, _ANCHOR_STEP), n - 1])
-        best_seg[anchors], best_u[anchors] = _tree_search(index, p[anchors], budget)
-        # guess: the anchors' fractional segment index, interpolated along the points' chord length
-        chord = np.concatenate([[0.0], np.cumsum(np.sqrt(_norm2(np.diff(p, axis=0))))])
-        where = np.interp(chord, chord[anchors], best_seg[anchors] + best_u[anchors])
-        guess = np.clip(where.astype(np.int64), 0, n_seg - 1)
+        a_seg, a_u = _tree_search(index, p[anchors], budget)
+        best_seg[anchors], best_u[anchors] = a_seg, a_u
         is_anchor = np.zeros(n, bool)
         is_anchor[anchors] = True
         active = np.flatnonzero(~is_anchor)
+        foot = np.take(table[0:3], a_seg, axis=1) + a_u * np.take(table[3:6], a_seg, axis=1)
+        a_d = np.sqrt(_norm2(p[anchors] - foot.T))
+        if np.count_nonzero(certifiable(p[anchors], a_seg, a_u, a_d)) < 0.5 * anchors.size:
+            # most points too far from the polyline for the separation: the tree for all
+            best_seg[active], best_u[active] = _tree_search(index, p[active], budget)
+            return best_seg, best_u
+        # guess: the anchors' fractional segment index, interpolated along the points' chord length
+        chord = np.concatenate([[0.0], np.cumsum(np.sqrt(_norm2(np.diff(p, axis=0))))])
+        where = np.interp(chord, chord[anchors], a_seg + a_u)
+        guess = np.clip(where.astype(np.int64), 0, n_seg - 1)
         low, high = -_WALK_HALF, _WALK_HALF
     else:
         guess = np.clip(guess.astype(np.int64), 0, n_seg - 1)  # a copy: the walk moves it
@@ -501,14 +528,17 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
         # a caller's guess (the segment where the point's s falls) errs by −1, not +1: at a
         # vertex the segment before it may win, and an actual point lags behind its s
         low, high = -_WALK_HALF, _WALK_HALF - 1
-    n_walk = active.size
     offsets = np.arange(low, high + 1)
     chunk = max(1, min(budget, _CACHE_PAIRS) // offsets.size)
+    probe = max(chunk, active.size // 8)  # the first step gives up after this many points ...
     to_tree = []
     for step in range(_WALK_STEPS):
         moved = []
-        n_settled = 0
+        n_done = n_certified = 0
         for lo in range(0, active.size, chunk):
+            if step == 0 and n_done >= probe and n_certified < 0.25 * n_done:
+                moved.append(active[lo:])  # ... if they are not in path order: the tree is faster
+                break
             ids = active[lo:lo + chunk]
             g = guess[ids]
             seg = np.clip(g[:, None] + offsets, 0, n_seg - 1)
@@ -517,19 +547,17 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
             j = _pick(index, q, dist2, seg)
             rows = np.arange(len(ids))
             bs, bu = seg[rows, j], u[rows, j]
-            d = np.sqrt(dist2[rows, j])
             settled = (((bs == 0) | (bs - 1 >= g + low))
                        & ((bs == n_seg - 1) | (bs + 1 <= g + high)))
-            piece = bs if n_piece is None else (
-                piece_start[bs] + np.minimum((bu * n_piece[bs]).astype(np.int64), n_piece[bs] - 1))
-            certified = settled & (separation[piece] - d >= d + _ROUND_MM)
+            certified = settled & certifiable(q, bs, bu, np.sqrt(dist2[rows, j]))
             best_seg[ids[certified]], best_u[ids[certified]] = bs[certified], bu[certified]
             to_tree.append(ids[settled & ~certified])
             guess[ids[~settled]] = bs[~settled]
             moved.append(ids[~settled])
-            n_settled += int(np.count_nonzero(certified))
+            n_done += len(ids)
+            n_certified += int(np.count_nonzero(certified))
         active = np.concatenate(moved) if moved else active[:0]
-        if step == 0 and n_settled < 0.25 * n_walk:  # not in path order: the tree is faster
+        if step == 0 and n_certified < 0.25 * n_done:
             break
     to_tree.append(active)
     rest = np.concatenate(to_tree)
