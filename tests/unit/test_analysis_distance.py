@@ -253,6 +253,10 @@ def test_ordered_walk_equals_the_tree_search():
     order = rng.permutation(len(q))
     shuffled = project_to_polyline(q[order], index)
     np.testing.assert_array_equal(shuffled.segment, walk.segment[order])
+    # in path order but far from the polyline (beyond what the separation certifies): the tree
+    far = base + rng.normal(0.0, 0.5, base.shape)
+    seg, _ = distance._tree_search(index, far, distance.DEFAULT_BUDGET_PAIRS)
+    np.testing.assert_array_equal(project_to_polyline(far, index).segment, seg)
 
 
 def test_separation_is_a_lower_bound():
