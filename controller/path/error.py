@@ -12,13 +12,18 @@ that polyline:
   cubic B-spline with equal legs h is missed by √2·h/6 = |P0 − 2P1 + P2|/6).
 
 Method: dense samples on both (every ≤ ``step_mm``, all block boundaries and
-polyline vertices included); exact point-to-segment distances with a KD-tree on
-segment pieces (long segments are cut so a piece is at most ``piece_mm`` long,
-and candidate sets grow until no unseen piece can be closer); nearest path
-points by a KD-tree on the path samples plus a clamped Newton step on
-d/ds |r(s) − q|² = 0 around the candidates.  The largest sampled values are
-refined by golden-section search (on s for path → CAM, on the segment
-parameter for CAM → path), which is exact to ~1e-10 mm.
+polyline vertices included; on the path also ≥ ``MIN_CURVE_INTERVALS`` per spline
+element and as many as it takes for the tangent to turn by ≤ ``MAX_SAMPLE_TURN_RAD``
+between two samples, so a corner blend far smaller than the step, or the
+nanometre apex of a hairpin blend, is resolved); exact point-to-segment distances
+with a KD-tree on segment pieces (long segments are cut so a piece is at most
+``piece_mm`` long, and candidate sets grow until no unseen piece can be closer);
+nearest path points by a KD-tree on the path samples, then per run of candidate
+samples on a piece of path that turns by ≤ ``MAX_RUN_TURN_RAD`` a bracketed search
+(Newton steps on d/ds |r(s) − q|² = 0 kept inside a sign-change bracket, else
+bisection).  The largest sampled values are refined by golden-section search (on
+s for path → CAM, on the segment parameter for CAM → path), which is exact to
+~1e-10 mm, independent of the step.
 
 Arc blocks are measured against their own circle, not their chord, unless
 ``include_arcs``: their polyline segments and path samples are left out.
@@ -39,7 +44,13 @@ _GOLDEN = 0.5 * (np.sqrt(5.0) - 1.0)
 _MOTION = (Motion.RAPID, Motion.LINEAR, Motion.ARC_CW, Motion.ARC_CCW, Motion.SPLINE)
 _ARCS = (Motion.ARC_CW, Motion.ARC_CCW)
 MAX_SAMPLES = 2_000_000
-NEAREST_NEWTON_STEPS = 5
+MIN_CURVE_INTERVALS = 8  # sample intervals on every spline element, however short
+MAX_SAMPLE_TURN_RAD = 0.25  # largest turn of the tangent between two samples inside an element
+MAX_SAMPLE_ROUNDS = 60  # halvings of an interval to meet it (at most)
+MIN_SAMPLE_INTERVAL_MM = 1e-10  # ... but no shorter intervals than this
+MAX_RUN_TURN_RAD = 0.75  # a run of nearest-sample candidates is refined per piece turning this little
+NEAREST_MAX_STEPS = 60  # safeguarded Newton on the nearest path point: bisections at worst (2^-60)
+NEAREST_S_TOL_MM = 1e-12  # ... until the step or the bracket is this small (plus rounding of s)
 QUERY_CHUNK = 1 << 15  # query points per pass (bounds the (N, k) candidate arrays)
 ZONE_FLOOR_MM = 1e-9  # zones whose peak is below this are rounding noise and not reported
 
@@ -146,28 +157,67 @@ class _Polyline:
 
 
 class _PathNearest:
-    """Nearest path point to query points: KD-tree on path samples + clamped Newton."""
+    """Nearest path point to query points: KD-tree on path samples + a bracketed Newton search.
 
-    def __init__(self, path: Path, s: np.ndarray, pos: np.ndarray):
+    ``piece``: per sample, the piece of path it is on (:func:`_turn_pieces`); runs of candidate
+    samples are refined per piece.
+    """
+
+    def __init__(self, path: Path, s: np.ndarray, pos: np.ndarray, piece: np.ndarray | None = None):
         self.path, self.s, self.pos = path, s, pos
+        self.piece = np.zeros(len(s), np.intp) if piece is None else piece
         self.tree = cKDTree(pos)
         # the sample nearest in s to any path point is at most half a step away
         self.half_mm = 0.5 * float(np.diff(s).max()) if len(s) > 1 else 0.0
 
     def _refine(self, q: np.ndarray, lo_i: np.ndarray, hi_i: np.ndarray, start_i: np.ndarray) -> np.ndarray:
-        """min |r(s) − q| on [s[lo_i], s[hi_i]], Newton from s[start_i] (never worse than that sample)."""
-        lo, hi = self.s[lo_i], self.s[hi_i]
-        s = self.s[start_i].copy()
-        for _ in range(NEAREST_NEWTON_STEPS):  # Newton on g = T·(r − q) = d/ds |r − q|²/2
-            r, t, k = self.path.evaluate(s, 2)
-            diff = r - q
-            g = np.einsum("ij,ij->i", t, diff)
-            gp = 1.0 + np.einsum("ij,ij->i", k, diff)
-            convex = gp > 0
-            step = np.where(convex, g / np.where(convex, gp, 1.0), np.sign(g) * (hi - lo))
-            s = np.clip(s - step, lo, hi)
-        d = np.linalg.norm(self.path.evaluate(s, 0)[0] - q, axis=1)
-        return np.minimum(d, np.linalg.norm(self.pos[start_i] - q, axis=1))
+        """min |r(s) − q| on [s[lo_i], s[hi_i]] from s[start_i] (never worse than these three samples).
+
+        g(s) = T·(r − q) = d/ds |r − q|²/2 is negative before a local minimum and positive
+        after it.  The bracket [a, b] starts as the run's ends; with g(a) < 0 < g(b) it holds a
+        minimum and shrinks by Newton steps (g' = 1 + K·(r − q)) that land inside it, else by
+        bisection; without a sign change (the run's piece of path turns little, so the distance
+        has one local minimum there) the minimum is at an end.  Pure Newton steps are not
+        enough where the curvature changes within a sample step: at a hairpin blend (radius ≪
+        step) g jumps from −|r − q| to +|r − q| across the apex, and Newton steps from a
+        sample jump between the ends of the bracket.
+        """
+        n = len(start_i)
+        three = np.concatenate([lo_i, start_i, hi_i])
+        r, t, k = self.path.evaluate(self.s[three], 2)
+        diff = r - np.concatenate([q, q, q])
+        g3 = np.einsum("ij,ij->i", t, diff).reshape(3, n)
+        gp = (1.0 + np.einsum("ij,ij->i", k, diff))[n : 2 * n]
+        best = np.linalg.norm(diff, axis=1).reshape(3, n).min(axis=0)
+        best = np.minimum(best, np.linalg.norm(self.pos[start_i] - q, axis=1))
+        a, b, s = self.s[lo_i].copy(), self.s[hi_i].copy(), self.s[start_i].copy()
+        g_a, g, g_b = g3
+        g_a, g_b = np.where(g < 0, g, g_a), np.where(g > 0, g, g_b)
+        a, b = np.where(g < 0, s, a), np.where(g > 0, s, b)
+        idx = np.flatnonzero((g_a < 0) & (g_b > 0) & (g != 0))  # a minimum inside (a, b)
+        for _ in range(NEAREST_MAX_STEPS):
+            if idx.size == 0:
+                break
+            si, ai, bi, gi = s[idx], a[idx], b[idx], g[idx]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = gi / gp[idx]
+            newton = si - step
+            inside = (gp[idx] > 0) & (newton > ai) & (newton < bi)
+            new = np.where(inside, newton, 0.5 * (ai + bi))
+            tol = NEAREST_S_TOL_MM + 4.0 * np.spacing(np.abs(si))
+            # converged: the Newton step is within tol (it may round onto si, an end of the bracket)
+            done = ((gp[idx] > 0) & (np.abs(step) <= tol)) | (np.abs(new - si) <= tol) | (bi - ai <= tol)
+            idx, new = idx[~done], new[~done]
+            if idx.size == 0:
+                break
+            r, t, k = self.path.evaluate(new, 2)
+            diff = r - q[idx]
+            best[idx] = np.minimum(best[idx], np.linalg.norm(diff, axis=1))
+            gi = np.einsum("ij,ij->i", t, diff)
+            s[idx], g[idx], gp[idx] = new, gi, 1.0 + np.einsum("ij,ij->i", k, diff)
+            a[idx], b[idx] = np.where(gi < 0, new, a[idx]), np.where(gi > 0, new, b[idx])
+            idx = idx[gi != 0]
+        return best
 
     def _runs(self, q: np.ndarray, rows: np.ndarray, idx: np.ndarray, dm: np.ndarray):
         """Refine once per run of consecutive candidate samples of a query; best per query row."""
@@ -175,6 +225,9 @@ class _PathNearest:
         rows, idx, dm = rows[order], idx[order], dm[order]
         new_run = np.ones(len(rows), bool)
         new_run[1:] = (rows[1:] != rows[:-1]) | (idx[1:] - idx[:-1] > 1)
+        # a run is also cut where the path has turned too much: within a piece that turns little
+        # the distance to a point has one local minimum, found by the bracketed search
+        new_run[1:] |= self.piece[idx[1:]] != self.piece[idx[:-1]]
         run = np.cumsum(new_run) - 1
         first = np.flatnonzero(new_run)
         lo_i = np.maximum(idx[first] - 1, 0)
@@ -254,6 +307,58 @@ def _humps(e: np.ndarray, merge_ratio: float = 0.5) -> list[tuple[int, int, int]
     return humps
 
 
+def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle between unit vectors a and b (rows), rad."""
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.einsum("ij,ij->i", a, b))
+
+
+def _curve_samples(path: Path, s: np.ndarray, step: float) -> np.ndarray:
+    """``s`` plus samples that resolve every curved element, however small.
+
+    * every spline element shorter than ``MIN_CURVE_INTERVALS`` steps gets that many equal
+      intervals (a corner blend can be much shorter than the step: its path → CAM maximum
+      between two samples on its ends would be missed);
+    * intervals inside a curved element (spline or arc) whose tangent turns by more than
+      ``MAX_SAMPLE_TURN_RAD`` are halved until it does not (the apex of a hairpin blend has a
+      radius of nanometres: unresolved, the nearest path point to the corner is not bracketed
+      by a unimodal piece).
+    """
+    geo, t = path.geometry, path.element_table
+    short = np.flatnonzero((geo.family == 2) & (t.length_mm < MIN_CURVE_INTERVALS * step))
+    if short.size:
+        frac = np.arange(1, MIN_CURVE_INTERVALS) / MIN_CURVE_INTERVALS
+        extra = (t.s_start_mm[short, None] + t.length_mm[short, None] * frac[None, :]).ravel()
+        s = np.unique(np.concatenate([s, extra]))
+    e = path.element_at(s, sorted_input=True)[:-1]  # the element of each interval [s_i, s_i+1]
+    curved = np.flatnonzero(geo.family.take(e) != 0)
+    a, b, e = s[curved], s[curved + 1], e[curved]
+    added = []
+    for _ in range(MAX_SAMPLE_ROUNDS):
+        if a.size == 0:
+            break
+        start, length = geo.s_start_mm.take(e), geo.length_mm.take(e)
+        ends = np.concatenate([a - start, np.minimum(b - start, length)])  # the right end from the left
+        tangent = geo.evaluate(np.concatenate([e, e]), np.clip(ends, 0.0, np.concatenate([length, length])), 1)[1]
+        split = (_angle(tangent[: len(a)], tangent[len(a):]) > MAX_SAMPLE_TURN_RAD)
+        split &= b - a > MIN_SAMPLE_INTERVAL_MM + 8 * np.spacing(np.abs(b))
+        a, b, e = a[split], b[split], e[split]
+        mid = 0.5 * (a + b)
+        added.append(mid)
+        a, b, e = np.concatenate([a, mid]), np.concatenate([mid, b]), np.concatenate([e, e])
+    if added:
+        s = np.unique(np.concatenate([s] + added))
+    return s
+
+
+def _turn_pieces(path: Path, s: np.ndarray) -> np.ndarray:
+    """Piece id (M,) of each sample: the path tangent turns by at most ~``MAX_RUN_TURN_RAD`` within a
+    piece, and a corner (a tangent jump between two samples) starts a new one."""
+    tangent = path.evaluate(s, 1, sorted_input=True)[1]
+    turn = _angle(tangent[:-1], tangent[1:])
+    turn = np.where(turn > MAX_SAMPLE_TURN_RAD, MAX_RUN_TURN_RAD, turn)
+    return np.concatenate([[0], np.floor(np.cumsum(turn) / MAX_RUN_TURN_RAD).astype(np.intp)])
+
+
 def interpolation_error(path: Path, step_mm: float | None = None, n_zones: int = 10,
                         include_arcs: bool = False) -> InterpolationError:
     """Er of ``path`` against its CAM polyline (see the module docstring).
@@ -275,7 +380,7 @@ def interpolation_error(path: Path, step_mm: float | None = None, n_zones: int =
         return InterpolationError(0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
                                   int(path.line_at(z)[0]) if path.blocks else 0, (), z, z)
     step = step_mm or max(0.01, path.length_mm / MAX_SAMPLES)
-    s = path.sample_s(step)
+    s = _curve_samples(path, path.sample_s(step), step)
     pos = path.evaluate(s, 0)[0]
     keep = np.ones(len(s), bool)
     if not include_arcs:
@@ -296,7 +401,7 @@ def interpolation_error(path: Path, step_mm: float | None = None, n_zones: int =
     frac = (np.arange(n_cut.sum()) - np.repeat(np.cumsum(n_cut) - n_cut, n_cut)) / n_cut[seg]
     seg, frac = np.append(seg, len(a) - 1), np.append(frac, 1.0)
     queries = a[seg] + frac[:, None] * (b - a)[seg]
-    nearest = _PathNearest(path, s, pos)
+    nearest = _PathNearest(path, s, pos, _turn_pieces(path, s))
     d_rev, at = nearest.distance(queries)
     profile = d_fwd.copy()
     np.maximum.at(profile, at, d_rev)

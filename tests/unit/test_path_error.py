@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from controller.nc.blocks import SplineKind
+from controller.nc.blocks import PathMode, SplineKind
 from controller.path import PathSettings, build_path
 from controller.path.error import cam_polyline, interpolation_error
 from controller.path.synthetic import BlockMaker
@@ -105,3 +105,52 @@ def test_lines_have_no_error_and_arcs_are_excluded_by_default():
     with_arcs = interpolation_error(path, include_arcs=True)
     assert with_arcs.max_mm == pytest.approx(5.0, abs=1e-9)  # the half circle vs its chord
     assert with_arcs.line_at_max == 2
+
+
+# --- corner blends: hairpins and blends smaller than the sampling step ---------------------------
+
+STEPS = (0.3, 0.1, 0.05, 0.02, 0.01, 0.005, 0.002, 0.001)
+
+
+def _blended(points, eps):
+    """G1 lines through ``points`` in G642 with CTOL = ``eps`` (as tests/unit/test_path_blend.py builds them)."""
+    m = BlockMaker(feed_mm_s=20.0)
+    m.set_modal(path_mode=PathMode.ROUND_TOLERANCE, contour_tolerance_mm=eps)
+    for p in points:
+        m.line(p)
+    return build_path(m.blocks)
+
+
+def _hairpin(turn_deg, eps, leg=5.0):
+    t = math.radians(turn_deg)
+    return _blended([(10, 0, 0), (10 + leg * math.cos(t), leg * math.sin(t), 0)], eps)
+
+
+@pytest.mark.parametrize("turn_deg, eps", [(170.0, 0.5), (179.94, 0.01)])
+def test_er_of_a_hairpin_blend_does_not_depend_on_the_step(turn_deg, eps):
+    """The corner is the CAM point farthest from the blend, at ε (the blend's apex radius is 6 µm at
+    170°, 4 nm at 179.94°).  Was 0.518 at step 0.05 (170°) and 0.01048 at step 0.001 (179.94°): the
+    nearest path point to the corner was refined by pure Newton steps, which jump across the apex."""
+    path = _hairpin(turn_deg, eps)
+    assert int(np.sum(path.geometry.family == 2)) == 1
+    forward = []
+    for step in STEPS:
+        er = interpolation_error(path, step_mm=step)
+        assert er.max_mm == pytest.approx(eps, abs=1e-9), step
+        assert er.cam_to_path_max_mm == er.max_mm and er.zones[0].direction == "cam_to_path"
+        assert er.line_at_max == 1  # the corner: the end of the first line
+        forward.append(er.path_to_cam_max_mm)
+    assert max(forward) - min(forward) <= 1e-9 and 0 < forward[0] < eps  # the blend is resolved at any step
+
+
+def test_er_of_blends_that_use_up_short_lines_does_not_depend_on_the_step():
+    """Blends on lines shorter than the step (the 0.2 mm line is used up by its two blends): with
+    several blends between two samples, a run of candidate samples used to bracket more than one
+    local minimum of the distance (0.0246 at step 0.05, still 0.0129 at step 0.001)."""
+    eps = 0.0125
+    path = _blended([(5.5, 0, 0), (5, 0.45, 0), (5, 0.25, 0), (5.7, 4.9, 0)], eps)
+    assert int(np.sum(path.geometry.family == 2)) == 3
+    values = [interpolation_error(path, step_mm=step) for step in STEPS]
+    for er in values:
+        assert er.max_mm == pytest.approx(eps, abs=1e-9)  # one corner's blend reaches ε, none more
+        assert er.path_to_cam_max_mm == pytest.approx(values[-1].path_to_cam_max_mm, abs=1e-9)
