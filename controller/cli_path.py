@@ -27,6 +27,7 @@ DIALECT_HELP = "NC dialect: sinumerik, fanuc (ISO) or linuxcnc (default: detecte
 KIND_COLOURS = {
     "line": "#555555", "arc": "#1f77b4", "bspline": "#d62728", "cspline": "#2ca02c",
     "aspline": "#9467bd", "cubic_bezier": "#ff7f0e", "quadratic_bspline": "#8c564b", "nurbs": "#e377c2",
+    "blend": "#bcbd22",
 }
 RAPID_COLOUR = "#bbbbbb"
 PLOT_POINTS = 200_000

@@ -52,7 +52,7 @@ Which corners are rounded (everything else runs as before, G64 with the knee rul
     not modelled: G645 behaves like G642 at line–line corners.
 
 The blend element is a spline element (``CurveSegment`` of a ``PiecewiseCurve`` built
-by :class:`scipy.interpolate.BSpline`, kind code 2 = "bspline" in
+by :class:`scipy.interpolate.BSpline`, of its own kind "blend" in
 :data:`~controller.path.path.KIND_NAMES`) that belongs to the block ending at the corner:
 its s range is the end of that block, so ``Path.line_at``, ``block_at`` and ``feed_at``
 name that block's NC line and feed, and the next block begins where the blend ends.  All
@@ -77,6 +77,7 @@ from controller.nc.blocks import Block, Motion, PathMode
 from controller.path.arclength import ArcLengthTable
 from controller.path.curves import PiecewiseCurve
 from controller.path.elements import CurveSegment, table_u_of_s
+from controller.path.path import KIND_NAMES
 from controller.path.settings import ZERO_LENGTH_MM, PathSettings
 
 ROUNDING_MODES = (PathMode.ROUND_DISTANCE, PathMode.ROUND_TOLERANCE, PathMode.ROUND_TANGENT)
@@ -87,8 +88,8 @@ DEFAULT_RATIO = 0.25
 MAX_TURN_RAD = math.pi - 1e-3
 #: Knot vector of the five-point cubic blend.
 KNOTS = np.array([0.0, 0.0, 0.0, 0.0, 0.5, 1.0, 1.0, 1.0, 1.0])
-#: Kind code of a blend element (index into controller.path.path.KIND_NAMES: "bspline").
-BLEND_KIND_CODE = 2
+#: Kind code of a blend element (index into controller.path.path.KIND_NAMES: "blend").
+BLEND_KIND_CODE = KIND_NAMES.index("blend")
 
 
 

@@ -27,13 +27,15 @@ from controller.path.settings import PathSettings
 
 EVAL_CHUNK = 1 << 15  # points per vectorised evaluation pass
 
+#: Element kinds (``ElementTable.kind_code`` indexes this): lines, arcs, the spline types, and
+#: "blend", the corner rounding of G641/G642/G645 (:mod:`controller.path.blend`).
 KIND_NAMES = ("line", "arc", "bspline", "cspline", "aspline", "cubic_bezier",
-              "quadratic_bspline", "nurbs")
+              "quadratic_bspline", "nurbs", "blend")
 
 
 @dataclass(frozen=True, slots=True)
 class PathElement:
-    """One geometric element: a line, an arc, or (part of) a spline curve."""
+    """One geometric element: a line, an arc, (part of) a spline curve, or a corner blend."""
 
     index: int
     kind: str  # one of KIND_NAMES

@@ -18,12 +18,12 @@ from controller.errors import MachineConfigError
 from controller.nc import read_program
 from controller.nc.blocks import PathMode
 from controller.path import PathSettings, build_path
-from controller.path.blend import DEFAULT_RATIO, KNOTS, MAX_TURN_RAD, zhao_control_points
+from controller.path.blend import BLEND_KIND_CODE, DEFAULT_RATIO, KNOTS, MAX_TURN_RAD, zhao_control_points
 from controller.path.error import interpolation_error
 from controller.path.synthetic import BlockMaker
 from machine_models import load_machine
 
-BLEND = 2  # kind code of a blend element ("bspline")
+BLEND = BLEND_KIND_CODE  # kind code of a blend element ("blend")
 
 
 def path_of(text: str, dialect: str = "sinumerik", **settings):
@@ -118,7 +118,7 @@ def test_blend_belongs_to_the_block_ending_at_the_corner():
     samples = path.sample_s(0.7)
     for b in path.element_table.s_start_mm:
         assert np.min(np.abs(samples - b)) == 0.0
-    assert path.elements[e].first_block == corner_block and path.elements[e].kind == "bspline"
+    assert path.elements[e].first_block == corner_block and path.elements[e].kind == "blend"
 
 
 def test_path_length_shrinks_by_the_analytic_amount():
@@ -310,7 +310,8 @@ def test_blends_are_evaluated_in_one_batch_with_the_per_element_numbers():
     path, _ = path_of(text)
     geo, t = path.geometry, path.element_table
     blends = blend_elements(path)
-    assert len(blends) >= 4 and len(geo._batches) == 2  # one batch of blends, one for the BSPLINE
+    assert len(blends) == 5 and len(geo._batches) == 2  # one batch of blends, one for the BSPLINE
+    assert [k for k in t.kind_code if k > 1] == [BLEND] * 3 + [2] + [BLEND] * 2  # BSPLINE: "bspline"
     rng = np.random.default_rng(3)
     s = rng.permutation(np.concatenate([rng.uniform(0, path.length_mm, 3000), t.s_start_mm, [path.length_mm]]))
     got = path.evaluate(s, 3)

@@ -189,6 +189,24 @@ def test_bounding_box_of_curve_elements_matches_a_refined_search(kind, degree, w
     assert np.all(lo <= pos.min(axis=0) + 1e-12) and np.all(hi >= pos.max(axis=0) - 1e-12)
 
 
+def test_blends_have_their_own_kind_and_plot_colour():
+    from controller.cli_path import KIND_COLOURS, path_figure
+    from controller.path import KIND_NAMES
+
+    m = BlockMaker()
+    m.set_modal(path_mode=PathMode.ROUND_TOLERANCE, contour_tolerance_mm=0.05)
+    m.line((10, 0, 0))
+    m.line((10, 10, 0))
+    m.splines([(15, 12, 0), (20, 8, 0), (25, 10, 0)], SplineKind.BSPLINE)
+    path = build_path(m.blocks)
+    assert [e.kind for e in path.elements] == ["line", "blend", "line", "bspline"]
+    assert KIND_NAMES.index("blend") == path.element_table.kind_code[1] and KIND_NAMES[2] == "bspline"
+    assert set(KIND_COLOURS) == set(KIND_NAMES) and len(set(KIND_COLOURS.values())) == len(KIND_COLOURS)
+    legend = path_figure(path).axes[0].get_legend()
+    colours = {t.get_text(): h.get_color() for t, h in zip(legend.get_texts(), legend.legend_handles)}
+    assert colours["blend"] == KIND_COLOURS["blend"] and colours["bspline"] == KIND_COLOURS["bspline"]
+
+
 def test_arrays_are_read_only_and_settings_come_from_the_machine():
     path, _ = _mixed()
     for arr in (path.block_s_mm, path.element_table.s_start_mm, path.joint_table.tangent_in,
