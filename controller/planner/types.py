@@ -400,16 +400,23 @@ class FeedPlan:
         -------
         s_mm, v_mm_s, a_mm_s2, j_mm_s3 : ndarray, same shape as ``t_s``
         """
-        t = np.clip(np.asarray(t_s, dtype=float), 0.0, self.duration_s)
+        t_in = np.asarray(t_s, dtype=float)
+        if t_in.ndim == 0:
+            return tuple(x[0] for x in self.sample(t_in.reshape(1)))
+        t = np.clip(t_in, 0.0, self.duration_s)
         k = np.clip(_lookup(self.t0_s, t, sorted_input), 0, self.t0_s.size - 1)
-        tau = np.minimum(t - self.t0_s[k], self.piece_duration_s[k])
-        j = self.j_mm_s3[k]
-        a = self.a0_mm_s2[k] + j * tau
-        v = self.v0_mm_s[k] + tau * (self.a0_mm_s2[k] + 0.5 * j * tau)
-        s = self.s0_mm[k] + tau * (self.v0_mm_s[k] + tau * (0.5 * self.a0_mm_s2[k] + j * tau / 6.0))
-        end = np.asarray(t_s, dtype=float) >= self.duration_s
-        s = np.where(end, self.length_mm, np.minimum(s, self.length_mm))
-        v, a, j = (np.where(end, 0.0, x) for x in (v, a, j))
+        tau = np.minimum(t - np.take(self.t0_s, k), np.take(self.piece_duration_s, k))
+        j = np.take(self.j_mm_s3, k)
+        a0 = np.take(self.a0_mm_s2, k)
+        v0 = np.take(self.v0_mm_s, k)
+        a = a0 + j * tau
+        v = v0 + tau * (a0 + 0.5 * j * tau)
+        s = np.take(self.s0_mm, k) + tau * (v0 + tau * (0.5 * a0 + j * tau * (1.0 / 6.0)))
+        np.minimum(s, self.length_mm, out=s)
+        end = t_in >= self.duration_s
+        if end.any():
+            s[end] = self.length_mm
+            v[end] = a[end] = j[end] = 0.0
         return s, v, a, j
 
     def line_at(self, s_mm: np.ndarray, sorted_input: bool = False) -> np.ndarray:
