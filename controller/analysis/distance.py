@@ -487,7 +487,9 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
     the separation of the foot's piece away from the foot (:meth:`PolylineIndex.separation`),
     hence at least separation − d from the point.  The points that do not settle in
     ``_WALK_STEPS`` steps or fail that certificate are asked to the tree.  With ``guess`` (N,)
-    there are no anchors: every point starts from its guess.
+    there are no anchors: every point starts from its guess.  The walk steps aside for the tree
+    when most anchors are too far from the polyline for their separation, or when the first
+    eighth of the points mostly fails (points not in path order).
     """
     curve = index.curve
     n, n_seg = len(p), curve.n_segments
@@ -496,7 +498,7 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
     n_piece = index.n_piece
     piece_start = None if n_piece is None else np.cumsum(n_piece) - n_piece
 
-    def certifiable(q: np.ndarray, seg: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
+    def certifiable(seg: np.ndarray, u: np.ndarray, d: np.ndarray) -> np.ndarray:
         """d <= separation of the foot's piece − d (+ slack)."""
         piece = seg if n_piece is None else (
             piece_start[seg] + np.minimum((u * n_piece[seg]).astype(np.int64), n_piece[seg] - 1))
@@ -513,7 +515,7 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
         active = np.flatnonzero(~is_anchor)
         foot = np.take(table[0:3], a_seg, axis=1) + a_u * np.take(table[3:6], a_seg, axis=1)
         a_d = np.sqrt(_norm2(p[anchors] - foot.T))
-        if np.count_nonzero(certifiable(p[anchors], a_seg, a_u, a_d)) < 0.5 * anchors.size:
+        if np.count_nonzero(certifiable(a_seg, a_u, a_d)) < 0.5 * anchors.size:
             # most points too far from the polyline for the separation: the tree for all
             best_seg[active], best_u[active] = _tree_search(index, p[active], budget)
             return best_seg, best_u
@@ -549,7 +551,7 @@ def _walk_search(index: PolylineIndex, p: np.ndarray, budget: int,
             bs, bu = seg[rows, j], u[rows, j]
             settled = (((bs == 0) | (bs - 1 >= g + low))
                        & ((bs == n_seg - 1) | (bs + 1 <= g + high)))
-            certified = settled & certifiable(q, bs, bu, np.sqrt(dist2[rows, j]))
+            certified = settled & certifiable(bs, bu, np.sqrt(dist2[rows, j]))
             best_seg[ids[certified]], best_u[ids[certified]] = bs[certified], bu[certified]
             to_tree.append(ids[settled & ~certified])
             guess[ids[~settled]] = bs[~settled]
