@@ -111,12 +111,12 @@ def path_samples(path: Path, machine: MachineModel,
     s = np.unique(np.concatenate([path.sample_s(step_mm), np.asarray(extra, dtype=float)]))
     s = s[(s >= 0.0) & (s <= path.length_mm)]
     s = _planner_grid(path, s, machine)
-    pos, tan, curv, dcurv = path.evaluate(s, 3)
+    pos, tan, curv, dcurv = path.evaluate(s, 3, sorted_input=True)  # s is sorted: merged lookups
     curv = np.array(curv)
     left = np.maximum(s - 1e-9, 0.0)
-    block = path.block_at(s)
-    feed = np.minimum(path.feed_at(s), path.feed_at(left)) * ctl.feed_override
-    rapid = path.rapid_at(s) | path.rapid_at(left)
+    block = path.block_at(s, sorted_input=True)
+    feed = np.minimum(path.feed_at(s, sorted_input=True), path.feed_at(left, sorted_input=True)) * ctl.feed_override
+    rapid = path.rapid_at(s, sorted_input=True) | path.rapid_at(left, sorted_input=True)
     feed = np.where(rapid, ctl.rapid_feed_mm_s, feed)
     if np.any(~(feed > 0)):
         k = int(np.flatnonzero(~(feed > 0))[0])
@@ -146,7 +146,8 @@ def path_samples(path: Path, machine: MachineModel,
     stops_arr = np.unique(np.asarray(stops, dtype=float))
     stops_arr = stops_arr[(stops_arr > 0.0) & (stops_arr < path.length_mm)]
     samples = PathSamples(
-        s_mm=s, tangent=tan, curvature=curv, dcurvature=dcurv, feed_mm_s=feed, line=path.line_at(s),
+        s_mm=s, tangent=tan, curvature=curv, dcurvature=dcurv, feed_mm_s=feed,
+        line=path.block_line[block],
         block=block, block_end_s_mm=ends, stop_s_mm=stops_arr, knee_s_mm=np.asarray(knee_s, float),
         knee_dir_in=np.asarray(knee_in, float).reshape(-1, 3), knee_dir_out=np.asarray(knee_out, float).reshape(-1, 3),
         knee_line=np.asarray(knee_line, np.int64), position_mm=pos, jump_s_mm=jumps, jump_dk=jump_dk,
@@ -162,9 +163,15 @@ def _planner_grid(path: Path, s: np.ndarray, machine: MachineModel) -> np.ndarra
 
     ctl = machine.controller
     left = np.maximum(s - 1e-9, 0.0)
-    v_top = np.maximum(path.feed_at(s), path.feed_at(left)) * ctl.feed_override
-    v_top = np.where(path.rapid_at(s) | path.rapid_at(left), ctl.rapid_feed_mm_s, v_top)
-    return refine_grid(s, lambda x: path.evaluate(x, 3)[1:], PlannerLimits.from_machine(machine), v_top)
+    v_top = np.maximum(path.feed_at(s, sorted_input=True), path.feed_at(left, sorted_input=True)) * ctl.feed_override
+    v_top = np.where(path.rapid_at(s, sorted_input=True) | path.rapid_at(left, sorted_input=True),
+                     ctl.rapid_feed_mm_s, v_top)
+
+    def derivatives(x: np.ndarray):
+        ordered = x.size < 2 or bool(np.all(x[1:] >= x[:-1]))  # the first grid is; midpoints are not
+        return path.evaluate(x, 3, sorted_input=ordered)[1:]
+
+    return refine_grid(s, derivatives, PlannerLimits.from_machine(machine), v_top)
 
 
 def _profile(program: NcProgram) -> Profile:
