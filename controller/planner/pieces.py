@@ -36,18 +36,25 @@ def range_reduce(ufunc, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, fill: flo
 
 
 class PieceTable:
-    """ruckig phases of the pieces between chain points, rows aligned with the pieces."""
+    """ruckig phases of the pieces between chain points, rows aligned with the pieces.
 
-    def __init__(self, m: int):
-        self.t = np.zeros((m, 7))
-        self.j = np.zeros((m, 7))
-        self.p = np.zeros((m, 8))
-        self.v = np.zeros((m, 8))
-        self.a = np.zeros((m, 8))
+    One (m, 38) buffer holds every row (t | j | p | v | a); ``t``, ``j`` (m, 7) and ``p``,
+    ``v``, ``a`` (m, 8) are views into it, so copying rows between tables is one gather.
+    """
+
+    WIDTH = 38
+
+    def __init__(self, m: int, buf: np.ndarray | None = None):
+        self.buf = np.zeros((m, self.WIDTH)) if buf is None else buf
+        b = self.buf
+        self.t, self.j, self.p, self.v, self.a = b[:, 0:7], b[:, 7:14], b[:, 14:22], b[:, 22:30], b[:, 30:38]
 
     def take(self, other: "PieceTable", rows_new: np.ndarray, rows_old: np.ndarray) -> None:
-        for name in ("t", "j", "p", "v", "a"):
-            getattr(self, name)[rows_new] = getattr(other, name)[rows_old]
+        self.buf[rows_new] = np.take(other.buf, rows_old, axis=0)
+
+    def rows(self, rows: np.ndarray) -> "PieceTable":
+        """A copy of rows ``rows`` as a table of its own."""
+        return PieceTable(rows.size, np.take(self.buf, rows, axis=0))
 
 
 class Ruckig1D:
@@ -174,21 +181,24 @@ def solve_step(prof: PieceTable, rows: np.ndarray, d, v0, v1, a, j) -> None:
     js = [sign * j, zero, -sign * j, zero]
     order = [np.where(rising, x, y) for x, y in zip(ts + [zero] * 3, [t_cruise] + ts[:3] + [zero] * 3)]
     jerks = [np.where(rising, x, y) for x, y in zip(js + [zero] * 3, [zero] + js[:3] + [zero] * 3)]
-    t = np.column_stack(order)
-    jj = np.column_stack(jerks)
-    _store(prof, rows, v0, t, jj)
+    _store(prof, rows, v0, order, jerks)
 
 
-def _store(prof: PieceTable, rows: np.ndarray, v0: np.ndarray, t: np.ndarray, jj: np.ndarray) -> None:
-    """Integrate phases (durations t, jerks jj, (r, 7)) from (0, v0, 0) into ``prof`` rows."""
-    p, v, acc = np.zeros((v0.size, 8)), np.zeros((v0.size, 8)), np.zeros((v0.size, 8))
-    v[:, 0] = v0
+def _store(prof: PieceTable, rows: np.ndarray, v0: np.ndarray, t, jj) -> None:
+    """Integrate phases (durations t, jerks jj: 7 columns (r,) each) from (0, v0, 0) into
+    ``prof`` rows."""
+    out = np.empty((v0.size, PieceTable.WIDTH))
+    p_k, v_k, a_k = 0.0, v0, 0.0
+    out[:, 14], out[:, 22], out[:, 30] = 0.0, v0, 0.0
     for k in range(7):
-        tau, jk = t[:, k], jj[:, k]
-        acc[:, k + 1] = acc[:, k] + jk * tau
-        v[:, k + 1] = v[:, k] + tau * (acc[:, k] + 0.5 * jk * tau)
-        p[:, k + 1] = p[:, k] + tau * (v[:, k] + tau * (0.5 * acc[:, k] + jk * tau / 6.0))
-    prof.t[rows], prof.j[rows], prof.p[rows], prof.v[rows], prof.a[rows] = t, jj, p, v, acc
+        tau, jk = t[k], jj[k]
+        out[:, k], out[:, 7 + k] = tau, jk
+        a_n = a_k + jk * tau
+        v_n = v_k + tau * (a_k + 0.5 * jk * tau)
+        p_k = p_k + tau * (v_k + tau * (0.5 * a_k + jk * tau / 6.0))
+        out[:, 15 + k], out[:, 23 + k], out[:, 31 + k] = p_k, v_n, a_n
+        v_k, a_k = v_n, a_n
+    prof.buf[rows] = out
 
 
 def _change_phases(dv, a, j):
@@ -292,10 +302,8 @@ def solve_peak(prof: PieceTable, rows: np.ndarray, d, v0, v1, vmax, a_up, a_down
     with np.errstate(divide="ignore", invalid="ignore"):
         cruise = np.where(peak > 0.0, np.maximum(d - used, 0.0) / peak, 0.0)
     zero = np.zeros_like(d)
-    t = np.column_stack([r_up, h_up, r_up, cruise, r_dn, h_dn, r_dn])
     jj = np.broadcast_to(np.asarray(j, dtype=float), d.shape)
-    jerks = np.column_stack([jj, zero, -jj, zero, -jj, zero, jj])
-    _store(prof, rows, v0, t, jerks)
+    _store(prof, rows, v0, [r_up, h_up, r_up, cruise, r_dn, h_dn, r_dn], [jj, zero, -jj, zero, -jj, zero, jj])
 
 
 def solve_piece(ruck: Ruckig1D, prof: PieceTable, rows: np.ndarray, d, v0, v1, vmax, a_up, a_down, j) -> None:

@@ -88,7 +88,19 @@ def initial_critical_points(v_mm_s: np.ndarray) -> np.ndarray:
     left_higher = np.concatenate([[True], rv[:-1] > rv[1:]])
     right_higher = np.concatenate([rv[1:] > rv[:-1], [True]])
     is_min = left_higher & right_higher
-    return np.unique(np.concatenate([[0, n - 1], run_start[is_min], run_end[is_min]]))
+    mark = np.zeros(n, dtype=bool)
+    mark[[0, n - 1]] = True
+    mark[run_start[is_min]] = True
+    mark[run_end[is_min]] = True
+    return np.flatnonzero(mark)
+
+
+def _union(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Sorted union of two index sets in [0, n) (np.union1d by a mask: O(n), no sort)."""
+    mark = np.zeros(n, dtype=bool)
+    mark[a] = True
+    mark[b] = True
+    return np.flatnonzero(mark)
 
 
 def _piece_limits(vl: VelocityLimit, chain: np.ndarray):
@@ -162,7 +174,7 @@ def _violations(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, rows: np
     last = np.flatnonzero(np.diff(np.concatenate([owner[order], [-1]])) != 0)
     worst = order[last][bad[order[last]]]
     easy = bad & ((gentle[q - 1] & gentle[q]) | dense)
-    return np.union1d(q[worst], q[easy])
+    return _union(vl.s_mm.size, q[worst], q[easy])
 
 
 def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
@@ -194,13 +206,13 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
             d, a, j, vmax = _piece_limits(vl, chain)
             v = s_curve_passes(vl.v_mm_s[chain], d, a, j)
             new_prof = PieceTable(chain.size - 1)
-            fresh = _carry_over(chain, v, old_chain, old_v, prof, new_prof)
+            fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof, new_prof)
             solve_local(ruck, vl, budget, chain, new_prof, fresh, d, v, vmax, a, j)
             inserts = _violations(vl, chain, new_prof, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE)
             old_chain, old_v, prof = chain, v, new_prof
             if inserts.size == 0:
                 break
-            chain = np.union1d(chain, inserts)
+            chain = _union(vl.s_mm.size, chain, inserts)
         else:
             raise PlannerInternalError("SOFT planner: refinement did not converge",
                                        s_mm=float(vl.s_mm[inserts[0]]))
@@ -212,14 +224,16 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     return _flatten(vl, chain, prof)
 
 
-def _carry_over(chain, v, old_chain, old_v, old_prof: PieceTable, new_prof: PieceTable) -> np.ndarray:
+def _carry_over(n: int, chain, v, old_chain, old_v, old_prof: PieceTable, new_prof: PieceTable) -> np.ndarray:
     """Copy unchanged pieces from the previous round; return the rows that need ruckig."""
     m = chain.size - 1
     if old_chain.size < 2:
         return np.arange(m)
-    pos = np.clip(np.searchsorted(old_chain, chain), 0, old_chain.size - 1)
-    known = old_chain[pos] == chain
-    same_v = known & (old_v[pos] == v)
+    where = np.full(n, -1, dtype=np.int64)  # sample -> its position in the old chain
+    where[old_chain] = np.arange(old_chain.size)
+    pos = where[chain]
+    known = pos >= 0
+    same_v = known & (old_v[np.maximum(pos, 0)] == v)
     same = same_v[:-1] & same_v[1:] & (pos[1:] == pos[:-1] + 1)
     rows = np.flatnonzero(same)
     new_prof.take(old_prof, rows, pos[rows])
