@@ -15,7 +15,7 @@ contiguous element-wise operations instead of a slow short-axis reduction.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -91,6 +91,19 @@ class AxisBudget:
             a_nominal=a_nom,
             j_nominal=j_nom,
             k_any=max3(k_abs) > 0.0,
+        )
+
+    def at(self, idx: np.ndarray) -> "AxisBudget":
+        """The budget of the samples ``idx`` alone (M,): its queries with ``idx = None`` give
+        the same numbers as this one's with ``idx``, without gathering the geometry again."""
+        return replace(
+            self,
+            t_abs=np.take(self.t_abs, idx, axis=1),
+            k_abs=np.take(self.k_abs, idx, axis=1),
+            q_abs=np.take(self.q_abs, idx, axis=1),
+            a_nominal=np.take(self.a_nominal, idx),
+            j_nominal=np.take(self.j_nominal, idx),
+            k_any=np.take(self.k_any, idx),
         )
 
     def _take(self, idx):

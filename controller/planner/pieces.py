@@ -100,66 +100,86 @@ class Ruckig1D:
             prof.v[rows], prof.a[rows] = out_v, out_a
 
 
-def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, rows: np.ndarray,
+def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, pieces: np.ndarray,
                    active: np.ndarray):
-    """Samples covering each active phase of pieces ``rows`` (bracketing samples included).
+    """Samples covering each active phase of ``prof``'s rows, the pieces ``pieces`` (bracketing
+    samples included).
 
     ``active`` (r, 7) marks the phases that accelerate or jerk (a cruise needs no budget).
     Returns (idx, owner, first, counts): sample indices (T,), their phase number in row-major
     (r, 7) order (T,), where each phase's run starts in ``idx`` and its length (r·7,).
     """
-    s_lo, s_hi = vl.s_mm[chain[rows]][:, None], vl.s_mm[chain[rows + 1]][:, None]
-    start = np.clip(s_lo + prof.p[rows, :7], s_lo, s_hi).ravel()
-    end = np.clip(s_lo + prof.p[rows, 1:], s_lo, s_hi).ravel()
-    lo = np.maximum(np.searchsorted(vl.s_mm, start, side="right") - 1, 0)
-    hi = np.maximum(np.minimum(np.searchsorted(vl.s_mm, end, side="left"), vl.s_mm.size - 1), lo)
+    s = vl.s_mm
+    s_lo, s_hi = s[chain[pieces]][:, None], s[chain[pieces + 1]][:, None]
+    bounds = np.clip(s_lo + prof.p, s_lo, s_hi)  # phase k runs from bounds[:, k] to bounds[:, k + 1]
+    right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
+    # side="left" from side="right": one less where the bound is a sample (s strictly increases)
+    left = right - (s[np.maximum(right - 1, 0)] == bounds)
+    lo = np.maximum(right[:, :7] - 1, 0).ravel()
+    hi = np.maximum(np.minimum(left[:, 1:], s.size - 1).ravel(), lo)
     counts = np.where(active.ravel(), hi - lo + 1, 0)
     first = np.concatenate([[0], np.cumsum(counts)[:-1]])
     owner = np.repeat(np.arange(lo.size), counts)
     return lo[owner] + np.arange(owner.size) - first[owner], owner, first, counts
 
 
-def phase_top_speed(prof: PieceTable, rows: np.ndarray) -> np.ndarray:
-    """Top speed of each phase (r, 7) of pieces ``rows`` (an acceleration zero inside counts)."""
-    t, j = prof.t[rows], prof.j[rows]
-    v0, v1, a0 = prof.v[rows, :7], prof.v[rows, 1:], prof.a[rows, :7]
+def _sel(prof: PieceTable, rows) -> np.ndarray:
+    """The buffer rows ``rows`` of ``prof`` (all of it for None)."""
+    return prof.buf if rows is None else np.take(prof.buf, rows, axis=0)
+
+
+def phase_top_speed(prof: PieceTable, rows: np.ndarray | None = None) -> np.ndarray:
+    """Top speed of each phase (r, 7) of pieces ``rows`` (an acceleration zero inside counts);
+    every row for ``rows = None``."""
+    b = _sel(prof, rows)
+    return _top_speed(b[:, 0:7], b[:, 7:14], b[:, 22:29], b[:, 23:30], b[:, 30:37])
+
+
+def _top_speed(t, j, v0, v1, a0):
     with np.errstate(divide="ignore", invalid="ignore"):
         tau = np.where(j != 0.0, -a0 / j, -1.0)
     inside = (tau > 0.0) & (tau < t)
     return np.maximum(np.maximum(v0, v1), np.where(inside, v0 + 0.5 * a0 * tau, 0.0))
 
 
-def _phase_use(prof: PieceTable, rows: np.ndarray):
-    """Per phase (r, 7): top speed, largest positive and negative acceleration, |jerk|, live."""
-    t, j = prof.t[rows], prof.j[rows]
-    a0, a1 = prof.a[rows, :7], prof.a[rows, 1:]
+def _phase_use(prof: PieceTable):
+    """Per phase (r, 7) of every row: top speed, largest positive and negative acceleration,
+    |jerk|, live."""
+    b = prof.buf
+    t, j = b[:, 0:7], b[:, 7:14]
+    a0, a1 = b[:, 30:37], b[:, 31:38]
     live = t > 0.0
-    v_top = phase_top_speed(prof, rows)
+    v_top = _top_speed(t, j, b[:, 22:29], b[:, 23:30], a0)
     up = np.where(live, np.maximum(np.maximum(a0, a1), 0.0), 0.0)
     down = np.where(live, np.maximum(-np.minimum(a0, a1), 0.0), 0.0)
     return v_top, up, down, np.where(live, np.abs(j), 0.0), live
 
 
 def _phase_budget(budget: AxisBudget, samples, v_top: np.ndarray, a_used=None) -> np.ndarray:
-    """Lowest path acceleration (or, given a_used, jerk) budget over each phase: (r, 7)."""
-    idx, owner, first, counts = samples
+    """Lowest path acceleration (or, given a_used, jerk) budget over each phase: (r, 7).
+
+    ``budget`` is gathered at the samples already (``AxisBudget.at(idx)``).
+    """
+    _, owner, first, counts = samples
     if a_used is None:
-        vals = budget.accel_mm_s2(idx, v_top.ravel()[owner])
+        vals = budget.accel_mm_s2(None, v_top.ravel()[owner])
     else:
-        vals = budget.jerk_mm_s3(idx, v_top.ravel()[owner], a_used.ravel()[owner])
+        vals = budget.jerk_mm_s3(None, v_top.ravel()[owner], a_used.ravel()[owner])
     out = np.minimum.reduceat(np.append(vals, np.inf), first)
     return np.where(counts > 0, out, np.inf).reshape(v_top.shape)
 
 
-def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, rows: np.ndarray) -> np.ndarray:
-    """True per piece if every phase keeps the axes within limits at the speeds it really has."""
-    v_top, up, down, jerk, live = _phase_use(prof, rows)
-    samples = _phase_samples(vl, chain, prof, rows, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
-    a_lim = _phase_budget(budget, samples, v_top)
-    j_lim = _phase_budget(budget, samples, v_top, np.maximum(up, down))
+def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray) -> np.ndarray:
+    """True per row of ``prof`` (the pieces ``pieces``) if every phase keeps the axes within
+    limits at the speeds it really has."""
+    v_top, up, down, jerk, live = _phase_use(prof)
+    samples = _phase_samples(vl, chain, prof, pieces, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
+    local = budget.at(samples[0])
+    a_lim = _phase_budget(local, samples, v_top)
+    j_lim = _phase_budget(local, samples, v_top, np.maximum(up, down))
     tol = 1.0 + 1e-9
     ok = ~live | ((up <= a_lim * tol) & (down <= a_lim * tol) & (jerk <= j_lim * tol))
-    return np.all(ok, axis=1) & _monotone(prof, rows)
+    return np.all(ok, axis=1) & _monotone(prof, None)
 
 
 def solve_step(prof: PieceTable, rows: np.ndarray, d, v0, v1, a, j) -> None:
@@ -342,38 +362,41 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     st = rows[step]
     solve_step(prof, st, d[st], v[st], v[st + 1], a[st], j[st])
     rows = rows[~step]
-    solve_piece(ruck, prof, rows, d[rows], v[rows], v[rows + 1], vmax[rows], a[rows], a[rows], j[rows])
     if rows.size == 0:
         return
-    v_top, up, down, jerk, live = _phase_use(prof, rows)
-    samples = _phase_samples(vl, chain, prof, rows, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
-    a_lim = _phase_budget(budget, samples, v_top)
+    # the pieces are solved in a table of their own (rows 0..r-1), copied into prof at the end
+    d_r, v0_r, v1_r, vmax_r = d[rows], v[rows], v[rows + 1], vmax[rows]
     a0, j0 = a[rows], j[rows]
+    loc = PieceTable(rows.size)
+    every = np.arange(rows.size)
+    solve_piece(ruck, loc, every, d_r, v0_r, v1_r, vmax_r, a0, a0, j0)
+    v_top, up, down, jerk, live = _phase_use(loc)
+    samples = _phase_samples(vl, chain, loc, rows, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
+    local = budget.at(samples[0])
+    a_lim = _phase_budget(local, samples, v_top)
     a_up = np.min(np.where(up > 0.0, a_lim, np.inf), axis=1)
     a_dn = np.min(np.where(down > 0.0, a_lim, np.inf), axis=1)
     a_up = np.where(np.isfinite(a_up), np.maximum(a_up, a0), a0)
     a_dn = np.where(np.isfinite(a_dn), np.maximum(a_dn, a0), a0)
-    best = prof.t[rows].sum(axis=1)
+    best = loc.t.sum(axis=1)
     # only the adaptive split makes the jerk budget depend on the acceleration used
     for step in _ACCEL_STEPS if budget.adaptive else (1.0,):
         cu, cd = a0 + step * (a_up - a0), a0 + step * (a_dn - a0)
         a_any = np.broadcast_to(np.maximum(cu, cd)[:, None], v_top.shape)
-        j_lim = _phase_budget(budget, samples, v_top, a_any)
+        j_lim = _phase_budget(local, samples, v_top, a_any)
         cj = np.min(np.where(jerk > 0.0, j_lim, np.inf), axis=1)
         cj = np.where(np.isfinite(cj), np.maximum(cj, j0), j0)
         grow = (cu > a0 * _WORTH) | (cd > a0 * _WORTH) | (cj > j0 * _WORTH)
         g = np.flatnonzero(grow)
         if g.size == 0:
             continue
-        sub = rows[g]
-        keep = PieceTable(sub.size)
-        keep.take(prof, np.arange(sub.size), sub)
-        solve_piece(ruck, prof, sub, d[sub], v[sub], v[sub + 1], vmax[sub], cu[g], cd[g], cj[g])
-        dur = prof.t[sub].sum(axis=1)
-        good = _fits(budget, vl, chain, prof, sub) & (dur < best[g])
+        cand = PieceTable(g.size)
+        solve_piece(ruck, cand, np.arange(g.size), d_r[g], v0_r[g], v1_r[g], vmax_r[g], cu[g], cd[g], cj[g])
+        dur = cand.t.sum(axis=1)
+        good = _fits(budget, vl, chain, cand, rows[g]) & (dur < best[g])
         best[g[good]] = dur[good]
-        bad = np.flatnonzero(~good)
-        prof.take(keep, sub[bad], bad)
+        loc.buf[g[good]] = cand.buf[good]
+    prof.buf[rows] = loc.buf
 
 
 def speed_at(prof: PieceTable, rows: np.ndarray, rel_mm: np.ndarray) -> np.ndarray:
@@ -429,21 +452,21 @@ def _cubic_time(p0, v0, a0, j, t_end, target, start=None):
 
 def _monotone(prof: PieceTable, rows: np.ndarray) -> np.ndarray:
     """Per piece: never reverses (v >= 0) and ends at its target distance."""
-    t, j = prof.t[rows], prof.j[rows]
-    v0, a0 = prof.v[rows, :7], prof.a[rows, :7]
+    b = _sel(prof, rows)
+    t, j = b[:, 0:7], b[:, 7:14]
+    v0, a0 = b[:, 22:29], b[:, 30:37]
     with np.errstate(divide="ignore", invalid="ignore"):
         tau = np.where(j != 0.0, -a0 / j, 0.0)
     inside = (tau > 0.0) & (tau < t)
     v_ext = np.where(inside, v0 + tau * (a0 + 0.5 * j * tau), np.inf)
-    v_min = np.minimum(np.min(prof.v[rows], axis=1), np.min(v_ext, axis=1))
+    v_min = np.minimum(np.min(b[:, 22:30], axis=1), np.min(v_ext, axis=1))
     return v_min >= -1e-6
 
 
 def check_monotone(prof: PieceTable, d: np.ndarray) -> None:
     """Every piece must move forward only and end where it should (the passes' promise)."""
-    rows = np.arange(d.size)
     end_err = np.abs(prof.p[:, 7] - d)
-    bad = ~_monotone(prof, rows) | (end_err > 1e-7 * np.maximum(d, 1.0))
+    bad = ~_monotone(prof, None) | (end_err > 1e-7 * np.maximum(d, 1.0))
     if np.any(bad):
         k = int(np.argmax(bad))
         raise PlannerInternalError(f"a planned piece reverses or misses its end (end error {end_err[k]:.3g} mm)",

@@ -205,8 +205,7 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
         for round_no in range(_ROUNDS_MAX):
             d, a, j, vmax = _piece_limits(vl, chain)
             v = s_curve_passes(vl.v_mm_s[chain], d, a, j)
-            new_prof = PieceTable(chain.size - 1)
-            fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof, new_prof)
+            new_prof, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof)
             solve_local(ruck, vl, budget, chain, new_prof, fresh, d, v, vmax, a, j)
             inserts = _violations(vl, chain, new_prof, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE)
             old_chain, old_v, prof = chain, v, new_prof
@@ -224,20 +223,20 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     return _flatten(vl, chain, prof)
 
 
-def _carry_over(n: int, chain, v, old_chain, old_v, old_prof: PieceTable, new_prof: PieceTable) -> np.ndarray:
-    """Copy unchanged pieces from the previous round; return the rows that need ruckig."""
+def _carry_over(n: int, chain, v, old_chain, old_v, old_prof: PieceTable) -> tuple[PieceTable, np.ndarray]:
+    """The new round's table with the unchanged pieces copied from the previous round, and the
+    rows that need solving (their contents are placeholders: ``solve_local`` writes all of them)."""
     m = chain.size - 1
     if old_chain.size < 2:
-        return np.arange(m)
+        return PieceTable(m), np.arange(m)
     where = np.full(n, -1, dtype=np.int64)  # sample -> its position in the old chain
     where[old_chain] = np.arange(old_chain.size)
     pos = where[chain]
     known = pos >= 0
     same_v = known & (old_v[np.maximum(pos, 0)] == v)
     same = same_v[:-1] & same_v[1:] & (pos[1:] == pos[:-1] + 1)
-    rows = np.flatnonzero(same)
-    new_prof.take(old_prof, rows, pos[rows])
-    return np.flatnonzero(~same)
+    src = np.minimum(np.maximum(pos[:-1], 0), old_prof.buf.shape[0] - 1)  # a whole-table gather
+    return PieceTable(m, np.take(old_prof.buf, src, axis=0)), np.flatnonzero(~same)
 
 
 def _flatten(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable):
