@@ -140,6 +140,22 @@ class AxisBudget:
                     a[curved] = np.minimum(a[curved], cross)
         return a
 
+    def jerk_at_speed(self, v_mm_s: np.ndarray):
+        """``a -> jerk_mm_s3(None, v, a)`` at fixed speeds v (M,): the speed terms computed once."""
+        if not self.adaptive:
+            return lambda a_mm_s2: self.j_nominal.copy()
+        t, k, q = self.t_abs, self.k_abs, self.q_abs
+        v = np.asarray(v_mm_s, dtype=float)
+        v_3 = 3.0 * v
+        v3_q = v**3 * q
+
+        def jerk(a_mm_s2):
+            path = np.maximum(self.j_max_mm_s3 - v_3 * np.asarray(a_mm_s2, dtype=float) * k - v3_q, 0.0)
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                return np.minimum(self.max_path_jerk_mm_s3, min3(np.where(t > 0.0, path / t, np.inf)))
+
+        return jerk
+
     def jerk_mm_s3(self, idx: np.ndarray | None, v_mm_s: np.ndarray, a_mm_s2: np.ndarray) -> np.ndarray:
         """Largest |s⃛| at samples ``idx`` (M,) for speeds up to v and |s̈| up to a (M,), mm/s³."""
         if not self.adaptive:

@@ -165,8 +165,13 @@ def _phase_budget(budget: AxisBudget, samples, v_top: np.ndarray, a_used=None) -
         vals = budget.accel_mm_s2(None, v_top.ravel()[owner])
     else:
         vals = budget.jerk_mm_s3(None, v_top.ravel()[owner], a_used.ravel()[owner])
+    return _reduce_phases(vals, first, counts, v_top.shape)
+
+
+def _reduce_phases(vals: np.ndarray, first: np.ndarray, counts: np.ndarray, shape) -> np.ndarray:
+    """Minimum of per-sample values over each phase's run (inf for a phase without samples)."""
     out = np.minimum.reduceat(np.append(vals, np.inf), first)
-    return np.where(counts > 0, out, np.inf).reshape(v_top.shape)
+    return np.where(counts > 0, out, np.inf).reshape(shape)
 
 
 def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray) -> np.ndarray:
@@ -275,25 +280,30 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
         return du, dd
     dist, w0, w1, au, ad, jj = (np.broadcast_to(x, v0.shape)[todo] for x in (d, v0, v1, a_up, a_down, j))
     y_t = y[todo]
-    y_lo, y_hi = np.zeros_like(y_t), y_t.copy()
-    tol = 1e-13 * dist
+    # the rows still iterating, compressed (no gathers per iteration): live indexes y_t
     live = np.arange(todo.size)
+    yl, y_lo, y_hi = y_t.copy(), np.zeros_like(y_t), y_t.copy()
+    c_dist, c_w0, c_w1, c_au, c_ad, c_jj = dist, w0, w1, au, ad, jj
+    c_tol = 1e-13 * dist
     for _ in range(iterations):
-        yl = y_t[live]
-        cu, cd = _peak_changes(w0[live], w1[live], yl)
-        f, fp = _peak_distance(w0[live], w1[live], cu, cd, au[live], ad[live], jj[live])
-        f = f - dist[live]
+        cu, cd = _peak_changes(c_w0, c_w1, yl)
+        f, fp = _peak_distance(c_w0, c_w1, cu, cd, c_au, c_ad, c_jj)
+        f = f - c_dist
         below = f <= 0.0
-        y_lo[live] = np.where(below, yl, y_lo[live])
-        y_hi[live] = np.where(below, y_hi[live], yl)
-        going = (np.abs(f) > tol[live]) & (y_hi[live] - y_lo[live] > 1e-15 * y_hi[live])
-        live, f, fp, yl = live[going], f[going], fp[going], yl[going]
+        y_lo = np.where(below, yl, y_lo)
+        y_hi = np.where(below, y_hi, yl)
+        going = (np.abs(f) > c_tol) & (y_hi - y_lo > 1e-15 * y_hi)
+        if not np.all(going):
+            live, f, fp, yl, y_lo, y_hi = live[going], f[going], fp[going], yl[going], y_lo[going], y_hi[going]
+            c_dist, c_w0, c_w1, c_au, c_ad, c_jj, c_tol = (x[going] for x in (c_dist, c_w0, c_w1, c_au, c_ad,
+                                                                                c_jj, c_tol))
         if live.size == 0:
             break
         with np.errstate(divide="ignore", invalid="ignore"):
             step = yl - f / (2.0 * yl * fp)  # dD/dy = dD/dpeak · 2y
-        inside = (step > y_lo[live]) & (step < y_hi[live])
-        y_t[live] = np.where(inside, step, 0.5 * (y_lo[live] + y_hi[live]))
+        inside = (step > y_lo) & (step < y_hi)
+        yl = np.where(inside, step, 0.5 * (y_lo + y_hi))
+        y_t[live] = yl
     du, dd = np.array(du), np.array(dd)
     du[todo], dd[todo] = _peak_changes(w0, w1, y_t)
     return du, dd
@@ -380,10 +390,12 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     a_dn = np.where(np.isfinite(a_dn), np.maximum(a_dn, a0), a0)
     best = loc.t.sum(axis=1)
     # only the adaptive split makes the jerk budget depend on the acceleration used
+    _, owner, first, counts = samples
+    jerk_at = local.jerk_at_speed(v_top.ravel()[owner])  # the jerk budget at each sample's speed
+    row = owner // 7
     for step in _ACCEL_STEPS if budget.adaptive else (1.0,):
         cu, cd = a0 + step * (a_up - a0), a0 + step * (a_dn - a0)
-        a_any = np.broadcast_to(np.maximum(cu, cd)[:, None], v_top.shape)
-        j_lim = _phase_budget(local, samples, v_top, a_any)
+        j_lim = _reduce_phases(jerk_at(np.maximum(cu, cd)[row]), first, counts, v_top.shape)
         cj = np.min(np.where(jerk > 0.0, j_lim, np.inf), axis=1)
         cj = np.where(np.isfinite(cj), np.maximum(cj, j0), j0)
         grow = (cu > a0 * _WORTH) | (cd > a0 * _WORTH) | (cj > j0 * _WORTH)
