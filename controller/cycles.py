@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.interpolator import SetpointChunk, SetpointStream, Trajectory, concatenate
+from controller.interpolator import ROW_FIELDS, SetpointStream, Trajectory, concatenate
 from controller.violations import LimitChecker, LimitViolation
 from machine_models.drives import AxisResponse, DriveStream
 
@@ -88,12 +88,9 @@ def contour_error_first_order(velocity_mm_s: np.ndarray, error_mm: np.ndarray) -
     return np.sqrt(np.maximum(total2 - along2, 0.0))
 
 
-_FIELDS = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
-
-
 def _rows(rows: Trajectory, which: slice) -> Trajectory:
     """A copy of some rows of a Trajectory."""
-    return Trajectory(rows.cycle_s, *(getattr(rows, k)[which].copy() for k in _FIELDS))
+    return Trajectory(rows.cycle_s, *(getattr(rows, k)[which].copy() for k in ROW_FIELDS))
 
 
 def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecker,
@@ -117,7 +114,6 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
     chunk_rows, keep_rows : int
         Rows per chunk; at most about this many rows kept.
     """
-    stream.chunk = int(chunk_rows)
     n = stream.n_rows
     stride = max(1, -(-n // keep_rows))
     kept_traj, kept_err, kept_contour = [], [], []
@@ -125,7 +121,7 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
     max_err = np.zeros(3)
     moving = below50 = below90 = 0
     last = None
-    for chunk in stream:
+    for chunk in stream.chunks(int(chunk_rows)):
         rows = chunk.rows
         mask = feedforward(rows.s_mm) if feedforward is not None else None
         cmd_t = np.ascontiguousarray(rows.pos_mm.T)
@@ -157,10 +153,10 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
             kept_err.append(error[first::stride].copy())
             kept_contour.append(contour[first::stride].copy())
             if chunk.start + rows.t_s.size == n and (rows.t_s.size - 1 - first) % stride:
-                last = slice(rows.t_s.size - 1, None)  # the last row (at rest at the end) is kept
-                kept_traj.append(_rows(rows, last))
-                kept_err.append(error[last].copy())
-                kept_contour.append(contour[last].copy())
+                end = slice(rows.t_s.size - 1, None)  # the last row (at rest at the end) is kept
+                kept_traj.append(_rows(rows, end))
+                kept_err.append(error[end].copy())
+                kept_contour.append(contour[end].copy())
         last = rows
     traj = concatenate(kept_traj)
     error = np.concatenate(kept_err)

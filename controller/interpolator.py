@@ -16,6 +16,8 @@ import numpy as np
 from controller.planner.types import FeedPlan, PathSamples
 
 PositionFunction = Callable[[np.ndarray], np.ndarray]
+#: The per-row arrays of a Trajectory, in constructor order (after ``cycle_s``).
+ROW_FIELDS = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
 #: Set-points evaluated per call of the position function.
 POSITION_CHUNK = 1 << 20
 
@@ -69,11 +71,10 @@ class Trajectory:
 
     def chunks(self, size: int):
         """The rows as consecutive :class:`SetpointChunk` of ``size`` rows (views, no copies)."""
-        names = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
         before = np.repeat(self.pos_mm[:1], 3, axis=0)
         for lo in range(0, self.t_s.size, size):
             hi = min(lo + size, self.t_s.size)
-            rows = Trajectory(self.cycle_s, *(getattr(self, n)[lo:hi] for n in names))
+            rows = Trajectory(self.cycle_s, *(getattr(self, n)[lo:hi] for n in ROW_FIELDS))
             yield SetpointChunk(lo, rows, before, float(self.s_mm[hi]) if hi < self.t_s.size else float("nan"))
             before = np.concatenate([before, self.pos_mm[max(hi - 3, 0):hi]])[-3:]
 
@@ -276,10 +277,14 @@ class SetpointStream:
         return Trajectory(self.cycle_s, r * self.cycle_s, s, v, a, j, line, pos)
 
     def __iter__(self):
-        """SetpointChunk after SetpointChunk, in order."""
+        """SetpointChunk after SetpointChunk (``chunk`` rows each), in order."""
+        return self.chunks(self.chunk)
+
+    def chunks(self, size: int):
+        """SetpointChunk after SetpointChunk of ``size`` rows, in order."""
         before = None
-        for lo in range(0, self.n_rows, self.chunk):
-            hi = min(lo + self.chunk, self.n_rows)
+        for lo in range(0, self.n_rows, size):
+            hi = min(lo + size, self.n_rows)
             rows = self.rows(lo, hi)
             if before is None:  # at rest before t = 0
                 before = np.repeat(rows.pos_mm[:1], 3, axis=0)
@@ -293,8 +298,7 @@ def concatenate(chunks) -> Trajectory:
     chunks = list(chunks)
     if len(chunks) == 1:
         return chunks[0]
-    names = ("t_s", "s_mm", "feed_mm_s", "path_accel_mm_s2", "path_jerk_mm_s3", "line", "pos_mm")
-    return Trajectory(chunks[0].cycle_s, *(np.concatenate([getattr(c, n) for c in chunks]) for n in names))
+    return Trajectory(chunks[0].cycle_s, *(np.concatenate([getattr(c, n) for c in chunks]) for n in ROW_FIELDS))
 
 
 def interpolate(plan: FeedPlan, position: Union[PositionFunction, PathSamples],
