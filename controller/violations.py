@@ -62,7 +62,8 @@ class LimitChecker:
     """
 
     #: cycles around a knee's first cycle c: [c − 1, c + 3) judged at (1 + f)·a_max, and the
-    #: jerk not judged on [c − 1, c + 4) around knees and curvature jumps
+    #: jerk on [c − 1, c + 4) not judged around knees (and curvature jumps without a transition
+    #: jerk; with one, judged there against j_max + J_trans)
     KNEE_WINDOW, JERK_WINDOW = (1, 3), (1, 4)
 
     def __init__(self, v_max, a_max, j_max, ovl_factor: float, knee_s_mm=(), jump_s_mm=(),
