@@ -93,9 +93,12 @@ class AxisBudget:
             k_any=max3(k_abs) > 0.0,
         )
 
-    def at(self, idx: np.ndarray) -> "AxisBudget":
+    def at(self, idx: np.ndarray):
         """The budget of the samples ``idx`` alone (M,): its queries with ``idx = None`` give
-        the same numbers as this one's with ``idx``, without gathering the geometry again."""
+        the same numbers as this one's with ``idx``, without gathering the geometry again (the
+        adaptive split uses all of it; the fixed one only the curved samples', gathered per query)."""
+        if not self.adaptive:
+            return _FixedAt(self, idx)
         return replace(
             self,
             t_abs=np.take(self.t_abs, idx, axis=1),
@@ -166,3 +169,22 @@ class AxisBudget:
         path = np.maximum(self.j_max_mm_s3 - 3.0 * v * a * k - v**3 * q, 0.0)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             return np.minimum(self.max_path_jerk_mm_s3, min3(np.where(t > 0.0, path / t, np.inf)))
+
+
+class _FixedAt:
+    """``AxisBudget.at`` for the fixed split: the jerk budget does not depend on v or s̈."""
+
+    adaptive = False
+
+    def __init__(self, budget: AxisBudget, idx: np.ndarray):
+        self.budget, self.idx = budget, idx
+        self.j_nominal = np.take(budget.j_nominal, idx)
+
+    def accel_mm_s2(self, idx: None, v_mm_s: np.ndarray, soft: bool = True) -> np.ndarray:
+        return self.budget.accel_mm_s2(self.idx, v_mm_s, soft)
+
+    def jerk_mm_s3(self, idx: None, v_mm_s: np.ndarray, a_mm_s2: np.ndarray) -> np.ndarray:
+        return self.j_nominal
+
+    def jerk_at_speed(self, v_mm_s: np.ndarray):
+        return lambda a_mm_s2: self.j_nominal

@@ -106,8 +106,9 @@ def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, piece
     samples included).
 
     ``active`` (r, 7) marks the phases that accelerate or jerk (a cruise needs no budget).
-    Returns (idx, owner, first, counts): sample indices (T,), their phase number in row-major
-    (r, 7) order (T,), where each phase's run starts in ``idx`` and its length (r·7,).
+    Returns (idx, None, first, counts): sample indices (T,), where each phase's run (phases in
+    row-major (r, 7) order) starts in ``idx`` and its length (r·7,); per-phase values reach the
+    samples with ``np.repeat(values, counts)``.
     """
     s = vl.s_mm
     s_lo, s_hi = s[chain[pieces]][:, None], s[chain[pieces + 1]][:, None]
@@ -118,9 +119,10 @@ def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, piece
     lo = np.maximum(right[:, :7] - 1, 0).ravel()
     hi = np.maximum(np.minimum(left[:, 1:], s.size - 1).ravel(), lo)
     counts = np.where(active.ravel(), hi - lo + 1, 0)
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    owner = np.repeat(np.arange(lo.size), counts)
-    return lo[owner] + np.arange(owner.size) - first[owner], owner, first, counts
+    ends = np.cumsum(counts)
+    first = np.concatenate([[0], ends[:-1]])
+    idx = np.arange(int(ends[-1]) if ends.size else 0) + np.repeat(lo - first, counts)
+    return idx, None, first, counts
 
 
 def _sel(prof: PieceTable, rows) -> np.ndarray:
@@ -160,11 +162,11 @@ def _phase_budget(budget: AxisBudget, samples, v_top: np.ndarray, a_used=None) -
 
     ``budget`` is gathered at the samples already (``AxisBudget.at(idx)``).
     """
-    _, owner, first, counts = samples
+    _, _, first, counts = samples
     if a_used is None:
-        vals = budget.accel_mm_s2(None, v_top.ravel()[owner])
+        vals = budget.accel_mm_s2(None, np.repeat(v_top.ravel(), counts))
     else:
-        vals = budget.jerk_mm_s3(None, v_top.ravel()[owner], a_used.ravel()[owner])
+        vals = budget.jerk_mm_s3(None, np.repeat(v_top.ravel(), counts), np.repeat(a_used.ravel(), counts))
     return _reduce_phases(vals, first, counts, v_top.shape)
 
 
@@ -212,18 +214,18 @@ def solve_step(prof: PieceTable, rows: np.ndarray, d, v0, v1, a, j) -> None:
 def _store(prof: PieceTable, rows: np.ndarray, v0: np.ndarray, t, jj) -> None:
     """Integrate phases (durations t, jerks jj: 7 columns (r,) each) from (0, v0, 0) into
     ``prof`` rows."""
-    out = np.empty((v0.size, PieceTable.WIDTH))
+    out = np.empty((PieceTable.WIDTH, v0.size))  # column-major while filling: contiguous writes
     p_k, v_k, a_k = 0.0, v0, 0.0
-    out[:, 14], out[:, 22], out[:, 30] = 0.0, v0, 0.0
+    out[14], out[22], out[30] = 0.0, v0, 0.0
     for k in range(7):
         tau, jk = t[k], jj[k]
-        out[:, k], out[:, 7 + k] = tau, jk
+        out[k], out[7 + k] = tau, jk
         a_n = a_k + jk * tau
         v_n = v_k + tau * (a_k + 0.5 * jk * tau)
         p_k = p_k + tau * (v_k + tau * (0.5 * a_k + jk * tau / 6.0))
-        out[:, 15 + k], out[:, 23 + k], out[:, 31 + k] = p_k, v_n, a_n
+        out[15 + k], out[23 + k], out[31 + k] = p_k, v_n, a_n
         v_k, a_k = v_n, a_n
-    prof.buf[rows] = out
+    prof.buf[rows] = out.T
 
 
 def _change_phases(dv, a, j):
@@ -390,12 +392,12 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     a_dn = np.where(np.isfinite(a_dn), np.maximum(a_dn, a0), a0)
     best = loc.t.sum(axis=1)
     # only the adaptive split makes the jerk budget depend on the acceleration used
-    _, owner, first, counts = samples
-    jerk_at = local.jerk_at_speed(v_top.ravel()[owner])  # the jerk budget at each sample's speed
-    row = owner // 7
+    _, _, first, counts = samples
+    jerk_at = local.jerk_at_speed(np.repeat(v_top.ravel(), counts))  # the jerk budget at each sample's speed
+    row_counts = counts.reshape(-1, 7).sum(axis=1)
     for step in _ACCEL_STEPS if budget.adaptive else (1.0,):
         cu, cd = a0 + step * (a_up - a0), a0 + step * (a_dn - a0)
-        j_lim = _reduce_phases(jerk_at(np.maximum(cu, cd)[row]), first, counts, v_top.shape)
+        j_lim = _reduce_phases(jerk_at(np.repeat(np.maximum(cu, cd), row_counts)), first, counts, v_top.shape)
         cj = np.min(np.where(jerk > 0.0, j_lim, np.inf), axis=1)
         cj = np.where(np.isfinite(cj), np.maximum(cj, j0), j0)
         grow = (cu > a0 * _WORTH) | (cd > a0 * _WORTH) | (cj > j0 * _WORTH)
