@@ -56,6 +56,8 @@ def scurve_reachable_speed_mm_s(v_end_mm_s, d_mm, a_mm_s2, j_mm_s3) -> np.ndarra
     j = np.asarray(j_mm_s3, dtype=float)
     dv_star = a * a / j
     d_star = (2.0 * v_end + dv_star) * (a / j)
+    if d_star.ndim == 1 and d.ndim == 1 and d_star.size >= 256:
+        return _reachable_split(v_end, d, a, j, d <= d_star)
     # Case 1: x = sqrt(Δv), d·sqrt(j) = x³ + 2·v_end·x.
     x = _depressed_cubic_root(2.0 * v_end * np.ones_like(d), d * np.sqrt(j))
     dv_short = x * x
@@ -65,6 +67,24 @@ def scurve_reachable_speed_mm_s(v_end_mm_s, d_mm, a_mm_s2, j_mm_s3) -> np.ndarra
     disc = np.sqrt(np.maximum(b * b - 2.0 * c / a, 0.0))
     dv_long = np.maximum(-2.0 * c, 0.0) / (b + disc)
     return v_end + np.where(d <= d_star, dv_short, dv_long)
+
+
+def _reachable_split(v_end, d, a, j, short) -> np.ndarray:
+    """``scurve_reachable_speed_mm_s`` for 1-D arrays, each case evaluated only where it applies
+    (the same expressions element by element, so the same numbers)."""
+    v_end, a, j = (np.broadcast_to(x, d.shape) for x in (v_end, a, j))
+    out = np.empty(d.shape)
+    i = np.flatnonzero(short)
+    ve = v_end[i]
+    x = _depressed_cubic_root(2.0 * ve, d[i] * np.sqrt(j[i]))
+    out[i] = ve + x * x
+    i = np.flatnonzero(~short)
+    ve, dl, al, jl = v_end[i], d[i], a[i], j[i]
+    b = ve / al + 0.5 * al / jl
+    c = ve * al / jl - dl
+    disc = np.sqrt(np.maximum(b * b - 2.0 * c / al, 0.0))
+    out[i] = ve + np.maximum(-2.0 * c, 0.0) / (b + disc)
+    return out
 
 
 def trapezoid_distance_mm(v0_mm_s, v1_mm_s, a_mm_s2) -> np.ndarray:
