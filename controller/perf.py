@@ -6,6 +6,8 @@ import gc
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+import numpy as np
+
 
 @contextmanager
 def paused_gc() -> Iterator[None]:
@@ -23,3 +25,24 @@ def paused_gc() -> Iterator[None]:
     finally:
         if enabled:
             gc.enable()
+
+
+def searchsorted_sorted(a: np.ndarray, v: np.ndarray, side: str = "left") -> np.ndarray:
+    """``np.searchsorted(a, v, side)`` for a non-decreasing 1-D ``v`` (same result).
+
+    Only the part of ``a`` between ``v[0]`` and ``v[-1]`` is searched; when it is much shorter
+    than ``v``, each of its entries is found among the points instead and the counts are
+    repeated (O(len(v)), no per-point search: the IPO set-points of a chunk against a table
+    of piece or element starts).
+    """
+    v = np.asarray(v)
+    if v.ndim != 1 or v.size < 2:
+        return np.searchsorted(a, v, side=side)
+    lo = int(np.searchsorted(a, v[0], side=side))
+    hi = int(np.searchsorted(a, v[-1], side=side))
+    if 8 * (hi - lo) > v.size:
+        return np.searchsorted(a[lo:hi], v, side=side) + lo
+    # a[j] is counted from the first point that passes it (a[j] <= v for "right", < for "left")
+    first = np.searchsorted(v, a[lo:hi], side="left" if side == "right" else "right")
+    counts = np.diff(np.concatenate([[0], first, [v.size]]))
+    return np.repeat(np.arange(lo, hi + 1, dtype=np.intp), counts)

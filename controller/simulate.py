@@ -31,6 +31,7 @@ from controller.interpolator import Dwell, SetpointStream, Trajectory
 from controller.nc import Dynamics, NcProgram, read_program
 from controller.path import Path, PathSettings, build_path
 from controller.planner import FeedPlan, LimitReason, PathSamples, PlannerLimits, Profile, plan_feed
+from controller.perf import searchsorted_sorted
 from controller.violations import LimitChecker, LimitViolation
 from machine_models import MachineModel, load_machine
 from machine_models.drives import AxisResponse, DriveStream, feedforward_mode
@@ -368,19 +369,20 @@ def analyse(prog, path, samples, plan, traj, response, dwell_s, cam=None, stride
     if idx[-1] != n - 1:
         idx = np.append(idx, n - 1)
     vl = plan.limit
-    binding = vl.reason[np.clip(np.searchsorted(vl.s_mm, traj.s_mm[idx]), 0, vl.s_mm.size - 1)]
-    feed_prog = np.interp(traj.s_mm[idx], samples.s_mm, samples.feed_mm_s)
+    s_run = traj.s_mm[idx]  # non-decreasing: the lookups below merge instead of searching
+    binding = vl.reason[np.clip(searchsorted_sorted(vl.s_mm, s_run), 0, vl.s_mm.size - 1)]
     run = RunArrays(
         t_s=traj.t_s[idx] if step * stride == 1 else np.arange(idx.size) * traj.cycle_s * step * stride,
-        s_mm=traj.s_mm[idx],
+        s_mm=s_run,
         pos_mm=traj.pos_mm[idx], feed_mm_s=traj.feed_mm_s[idx], line=traj.line[idx],
-        act_mm=response.actual_mm[idx], feed_prog_mm_s=feed_prog, binding=binding,
-        names={int(r): r.name.lower() for r in LimitReason}, rapid=path.rapid_at(traj.s_mm[idx]),
-        path_acc_mm_s2=traj.path_accel_mm_s2[idx], dwell_s=dwell_s,
+        act_mm=response.actual_mm[idx], feed_prog_mm_s=_interp_sorted(samples.s_mm, samples.feed_mm_s)(s_run),
+        binding=binding, names={int(r): r.name.lower() for r in LimitReason},
+        rapid=path.rapid_at(s_run, sorted_input=True), path_acc_mm_s2=traj.path_accel_mm_s2[idx], dwell_s=dwell_s,
     )
     ref_s = path.sample_s(reference_step_mm(path.length_mm))
-    ref_pos = path.evaluate(ref_s, 0)[0]
-    path_curve = Curve.from_samples(ref_s, ref_pos, path.line_at(ref_s), evaluate=lambda s: path.evaluate(s, 0)[0])
+    ref_pos = path.evaluate(ref_s, 0, sorted_input=True)[0]
+    path_curve = Curve.from_samples(ref_s, ref_pos, path.line_at(ref_s, sorted_input=True),
+                                    evaluate=lambda s: path.evaluate(s, 0)[0])
     points, lines = cam if cam is not None else cam_points(prog, path)
     cam_curve = Curve.from_points(points, lines)
     curvature = (samples.s_mm, samples.curvature, samples.block, samples.line, samples.tangent)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controller.errors import MachineConfigError
+from controller.perf import searchsorted_sorted
 
 N_AXES = 3
 
@@ -335,19 +336,10 @@ class VelocityLimit:
 
 
 def _lookup(starts: np.ndarray, x: np.ndarray, sorted_input: bool) -> np.ndarray:
-    """``searchsorted(starts, x, side="right") − 1``; for sorted 1-D ``x`` only the slice of
-    ``starts`` that ``x`` spans is searched (a few cache lines instead of the whole table)."""
-    if not sorted_input or x.ndim != 1 or x.size < 2:
+    """``searchsorted(starts, x, side="right") − 1``, merged for a sorted 1-D ``x``."""
+    if not sorted_input:
         return np.searchsorted(starts, x, side="right") - 1
-    lo = max(int(np.searchsorted(starts, x[0], side="right")) - 1, 0)
-    hi = int(np.searchsorted(starts, x[-1], side="right"))
-    if 8 * (hi - lo) > x.size:
-        return np.searchsorted(starts[lo:hi], x, side="right") - 1 + lo
-    # fewer starts than points: find each start among the points and repeat the indices
-    # (O(n), no per-point search); points before starts[lo] get lo − 1, as searchsorted would
-    first = np.searchsorted(x, starts[lo:hi], side="left")
-    counts = np.diff(np.concatenate([[0], first, [x.size]]))
-    return np.repeat(np.arange(lo - 1, hi, dtype=np.intp), counts)
+    return searchsorted_sorted(starts, x, side="right") - 1
 
 
 @dataclass(frozen=True, slots=True, eq=False)

@@ -142,15 +142,18 @@ def test_merged_feedforward_filter_equals_the_superposition_with_the_mask_always
     np.testing.assert_allclose(on, superposed, rtol=0, atol=1e-11 * np.abs(superposed).max())
 
 
-def test_sorted_lookup_equals_searchsorted_on_random_sorted_inputs():
-    from controller.planner.types import _lookup
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_sorted_lookup_equals_searchsorted_on_random_sorted_inputs(side):
+    from controller.perf import searchsorted_sorted
 
     rng = np.random.default_rng(0)
     for trial in range(300):
         starts = np.sort(rng.uniform(0, 100, rng.integers(1, 500)))
         if trial % 3 == 0:
             starts = np.unique(np.round(starts))  # repeated values of x on the starts
+        if trial % 5 == 0:
+            starts = np.sort(np.concatenate([starts, starts[:5]]))  # repeated starts
         x = np.sort(rng.uniform(-5, 105, rng.integers(2, 5000)))
         if trial % 2:
-            x = np.sort(np.concatenate([x, starts[:10]]))  # points exactly on starts
-        np.testing.assert_array_equal(_lookup(starts, x, True), np.searchsorted(starts, x, side="right") - 1)
+            x = np.sort(np.concatenate([x, starts[:10], starts[:3]]))  # points on starts, repeated
+        np.testing.assert_array_equal(searchsorted_sorted(starts, x, side), np.searchsorted(starts, x, side=side))
