@@ -47,11 +47,11 @@ class LimitViolation:
 
 def _windows(index: np.ndarray, lo: int, hi: int, before: int, after: int) -> np.ndarray:
     """Mask of rows lo … hi − 1 within [c − before, c + after) of any c in ``index`` (global rows)."""
-    mask = np.zeros(hi - lo + 1, dtype=np.int64)
+    mask = np.zeros(hi - lo, dtype=bool)
     if index.size:
-        np.add.at(mask, np.clip(index - before - lo, 0, hi - lo), 1)
-        np.add.at(mask, np.clip(index + after - lo, 0, hi - lo), -1)
-    return np.cumsum(mask)[:-1] > 0
+        rows = (index - lo)[:, None] + np.arange(-before, after)[None, :]
+        mask[rows[(rows >= 0) & (rows < hi - lo)]] = True
+    return mask
 
 
 class LimitChecker:
@@ -126,7 +126,8 @@ class LimitChecker:
                         ratio[at_jump] *= limit / jump_limit
                 k = int(np.argmax(ratio))
                 best, t_s, line, best_lim, count = self.worst[(quantity, i)]
-                count += int(np.count_nonzero(ratio > 1.0 + REL_TOL))
+                if ratio[k] > 1.0 + REL_TOL:  # (most chunks: nothing to count)
+                    count += int(np.count_nonzero(ratio > 1.0 + REL_TOL))
                 if ratio[k] > best:
                     lim = limit * (1.0 + self.ovl_factor) if quantity == "acceleration" and at_knee[k] else limit
                     lim = jump_limit if quantity == "jerk" and at_jump[k] and not skip_jerk[k] else lim

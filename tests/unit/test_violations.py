@@ -53,3 +53,17 @@ def test_a_knee_velocity_jump_within_the_rule_is_not_a_violation():
     # (the start from rest to 10 mm/s is a velocity jump too: judged by the same rule here)
     assert not [x for x in check_limits(traj, *limits, knee_s_mm=[0.0, knee_s]) if x.quantity == "acceleration"]
     assert [x for x in check_limits(traj, *limits) if x.quantity == "acceleration"]
+
+
+def test_windows_mask_equals_a_loop_over_the_windows():
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        lo, n = int(rng.integers(0, 50)), int(rng.integers(1, 80))
+        index = rng.integers(lo - 10, lo + n + 10, size=int(rng.integers(0, 12)))
+        before, after = int(rng.integers(0, 3)), int(rng.integers(1, 5))
+        expected = np.zeros(n, bool)
+        for c in index:
+            for r in range(c - before, c + after):
+                if lo <= r < lo + n:
+                    expected[r - lo] = True
+        np.testing.assert_array_equal(violations._windows(index, lo, lo + n, before, after), expected)
