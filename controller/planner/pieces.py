@@ -225,7 +225,16 @@ def _store(prof: PieceTable, rows: np.ndarray, v0: np.ndarray, t, jj) -> None:
         p_k = p_k + tau * (v_k + tau * (0.5 * a_k + jk * tau / 6.0))
         out[15 + k], out[23 + k], out[31 + k] = p_k, v_n, a_n
         v_k, a_k = v_n, a_n
-    prof.buf[rows] = out.T
+    if _all_rows(prof, rows):  # a slice assignment is ~3x faster than a row scatter
+        prof.buf[:] = out.T
+    else:
+        prof.buf[rows] = out.T
+
+
+def _all_rows(prof: PieceTable, rows: np.ndarray) -> bool:
+    """True if ``rows`` is 0, 1, ..., m-1 for the m rows of ``prof``."""
+    m = prof.buf.shape[0]
+    return rows.size == m and (m == 0 or np.array_equal(rows, np.arange(m)))
 
 
 def _change_phases(dv, a, j):
@@ -345,9 +354,13 @@ def solve_piece(ruck: Ruckig1D, prof: PieceTable, rows: np.ndarray, d, v0, v1, v
         return
     solve_peak(prof, rows, d, v0, v1, vmax, a_up, a_down, j)
     # rise and fall are monotone S-curves between speeds >= 0: the ends and durations decide
-    ok = np.abs(prof.p[rows, 7] - d) <= 1e-9 * np.maximum(d, 1.0)
-    ok &= np.abs(prof.v[rows, 7] - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
-    ok &= np.all(prof.t[rows] >= 0.0, axis=1) & (np.minimum(v0, v1) >= 0.0)
+    sel = slice(None) if _all_rows(prof, rows) else rows
+    t = prof.t[sel]
+    ok = np.abs(prof.p[sel, 7] - d) <= 1e-9 * np.maximum(d, 1.0)
+    ok &= np.abs(prof.v[sel, 7] - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
+    ok &= (np.minimum(np.minimum(np.minimum(t[:, 0], t[:, 1]), np.minimum(t[:, 2], t[:, 3])),
+                      np.minimum(np.minimum(t[:, 4], t[:, 5]), t[:, 6])) >= 0.0)
+    ok &= np.minimum(v0, v1) >= 0.0
     bad = np.flatnonzero(~ok)
     if bad.size:
         ruck.solve(prof, rows[bad], *(np.broadcast_to(x, d.shape)[bad] for x in (d, v0, v1, vmax, a_up, a_down, j)))

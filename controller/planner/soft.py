@@ -103,14 +103,39 @@ def _union(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.flatnonzero(mark)
 
 
-def _piece_limits(vl: VelocityLimit, chain: np.ndarray):
-    """Per piece between chain points: distance, a, j (min over the piece), v_max (max)."""
+def _piece_limits(vl: VelocityLimit, chain: np.ndarray, old_chain: np.ndarray | None = None, old=None):
+    """Per piece between chain points: distance, a, j (min over the piece), v_max (max).
+
+    Given the previous chain and its result ``old`` (d, a, j, vmax), the pieces already in the
+    previous chain (both ends consecutive there) are copied and only the new ones reduced.
+    """
     lo, hi = chain[:-1], chain[1:]
-    a = range_reduce(np.minimum, vl.a_path_mm_s2, lo, hi, np.inf)
-    j = range_reduce(np.minimum, vl.j_path_mm_s3, lo, hi, np.inf)
-    vmax = range_reduce(np.maximum, vl.v_mm_s, lo, hi, 0.0)
-    vmax = np.where(vmax > 0.0, vmax, max(float(np.max(vl.v_mm_s)), 1.0))
+    if old_chain is None or old_chain.size < 2:
+        a = range_reduce(np.minimum, vl.a_path_mm_s2, lo, hi, np.inf)
+        j = range_reduce(np.minimum, vl.j_path_mm_s3, lo, hi, np.inf)
+        vmax = range_reduce(np.maximum, vl.v_mm_s, lo, hi, 0.0)
+    else:
+        where = np.full(vl.s_mm.size, -1, dtype=np.int64)  # sample -> its position in the old chain
+        where[old_chain] = np.arange(old_chain.size)
+        pos = where[chain]
+        same = (pos[:-1] >= 0) & (pos[1:] == pos[:-1] + 1)
+        src = np.maximum(pos[:-1], 0)
+        new = np.flatnonzero(~same)
+        _, a_old, j_old, vmax_old = old
+        a, j, vmax = np.take(a_old, src), np.take(j_old, src), np.take(vmax_old, src)
+        if new.size:
+            lo_n, hi_n = lo[new], hi[new]
+            a[new] = range_reduce(np.minimum, vl.a_path_mm_s2, lo_n, hi_n, np.inf)
+            j[new] = range_reduce(np.minimum, vl.j_path_mm_s3, lo_n, hi_n, np.inf)
+            vmax[new] = np.where(*_vmax_fill(vl, range_reduce(np.maximum, vl.v_mm_s, lo_n, hi_n, 0.0)))
+        return vl.s_mm[hi] - vl.s_mm[lo], a, j, vmax
+    vmax = np.where(*_vmax_fill(vl, vmax))
     return vl.s_mm[hi] - vl.s_mm[lo], a, j, vmax
+
+
+def _vmax_fill(vl: VelocityLimit, vmax: np.ndarray):
+    """(condition, value, fallback) for np.where: a piece without any speed gets the top speed."""
+    return vmax > 0.0, vmax, max(float(np.max(vl.v_mm_s)), 1.0)
 
 
 def s_curve_passes(cap: np.ndarray, d: np.ndarray, a: np.ndarray, j: np.ndarray) -> np.ndarray:
@@ -195,15 +220,18 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     ruck = Ruckig1D()
     gentle = _gentle_steps(vl)
     chain = initial_critical_points(vl.v_mm_s)
-    d, a, j, _ = _piece_limits(vl, chain)
+    lims = _piece_limits(vl, chain)
+    d, a, j, _ = lims
     v = s_curve_passes(vl.v_mm_s[chain], d, a, j)
     keep = (v >= vl.v_mm_s[chain]) | (vl.v_mm_s[chain] <= 0.0)
     keep[[0, -1]] = True
-    chain = chain[keep]
+    lims_chain, chain = chain, chain[keep]
     old_chain, old_v, prof = np.zeros(0, dtype=np.int64), np.zeros(0), PieceTable(0)
     try:
         for round_no in range(_ROUNDS_MAX):
-            d, a, j, vmax = _piece_limits(vl, chain)
+            lims = _piece_limits(vl, chain, lims_chain, lims)
+            lims_chain = chain
+            d, a, j, vmax = lims
             v = s_curve_passes(vl.v_mm_s[chain], d, a, j)
             new_prof, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof)
             solve_local(ruck, vl, budget, chain, new_prof, fresh, d, v, vmax, a, j)

@@ -81,21 +81,31 @@ def _centripetal_jerk_cap(k_abs: np.ndarray, q_abs: np.ndarray, a_path: np.ndarr
     rows = np.flatnonzero((max3(k_abs) > 0.0) | (max3(q_abs) > 0.0))
     if rows.size == 0:
         return v
-    jj = np.broadcast_to(j_share, k_abs.shape)[:, rows]
-    lin = 3.0 * a_path[rows] * k_abs[:, rows]
-    q_r = q_abs[:, rows]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        v_lin = np.where(lin > 0.0, jj / lin, np.inf)
-        v_cub = np.where(q_r > 0.0, np.cbrt(jj / q_r), np.inf)
-        # x³ + p·x = q with p = lin/|Q|, q = j/|Q|; stable Cardano (see scurve.py)
-        p = lin / q_r
-        q = jj / q_r
-        sqrt_delta = np.sqrt(0.25 * q * q + (p / 3.0) ** 3)
-        u = np.cbrt(0.5 * q + sqrt_delta)
-        w = p / (3.0 * u)
-        v_both = q / (u * u + u * w + w * w)
-    best = np.minimum(v_lin, v_cub)
-    v[:, rows] = np.where(np.isfinite(v_both) & (v_both > 0.0), np.minimum(v_both, best), best)
+    # per axis (1-D arrays), each case only where it applies: same expressions, same numbers
+    j_share = np.broadcast_to(np.asarray(j_share, dtype=float), (k_abs.shape[0], 1))
+    a_r = a_path[rows]
+    for i in range(k_abs.shape[0]):
+        jj = float(j_share[i, 0])
+        lin = 3.0 * a_r * k_abs[i][rows]
+        q_r = q_abs[i][rows]
+        best = np.full(rows.size, np.inf)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            pl = np.flatnonzero(lin > 0.0)
+            best[pl] = jj / lin[pl]
+            pq = np.flatnonzero(q_r > 0.0)
+            lq, qq = lin[pq], q_r[pq]
+            best[pq] = np.minimum(best[pq], np.cbrt(jj / qq))
+            # x³ + p·x = q with p = lin/|Q|, q = j/|Q|; stable Cardano (see scurve.py)
+            p = lq / qq
+            q = jj / qq
+            sqrt_delta = np.sqrt(0.25 * q * q + (p / 3.0) ** 3)
+            u = np.cbrt(0.5 * q + sqrt_delta)
+            w = p / (3.0 * u)
+            v_both = q / (u * u + u * w + w * w)
+            # where |Q| = 0, v_both is inf/inf = nan or 0/inf: never used
+            use = np.isfinite(v_both) & (v_both > 0.0)
+            best[pq] = np.where(use, np.minimum(v_both, best[pq]), best[pq])
+        v[i, rows] = best
     return v
 
 
