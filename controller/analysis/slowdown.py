@@ -253,13 +253,34 @@ def _dips(cls: np.ndarray, r: np.ndarray, s: np.ndarray, line: np.ndarray,
 
 
 def _argmin_runs(value: np.ndarray, start: np.ndarray, stop: np.ndarray) -> np.ndarray:
-    """Index of the minimum of ``value`` in each run [start, stop) (vectorised)."""
+    """Index of the minimum of ``value`` in each run [start, stop) (vectorised; the first of equal
+    ones).  Runs must be non-empty; they may come in any order."""
     length = stop - start
-    run_id = np.repeat(np.arange(start.size), length)
-    idx = np.repeat(start, length) + (np.arange(run_id.size) - np.repeat(np.cumsum(length) - length, length))
-    order = np.lexsort((value[idx], run_id))
-    first = np.r_[0, np.flatnonzero(np.diff(run_id[order])) + 1]
-    return idx[order[first]]
+    if start.size == 0:
+        return np.zeros(0, np.int64)
+    idx = np.repeat(start - (np.cumsum(length) - length), length) + np.arange(int(length.sum()))
+    v = value[idx]
+    # the run minima by one reduceat over the gathered runs (a sort of every sample is 10x slower)
+    offset = np.cumsum(length) - length
+    low = np.minimum.reduceat(v, offset)
+    if np.isnan(low).any():  # NaN sorts last: the sort's answer
+        run_id = np.repeat(np.arange(start.size), length)
+        order = np.lexsort((v, run_id))
+        first = np.r_[0, np.flatnonzero(np.diff(run_id[order])) + 1]
+        return idx[order[first]]
+    hit = np.flatnonzero(v == np.repeat(low, length))
+    return idx[hit[np.searchsorted(hit, offset)]]
+
+
+def _lines_near(line: np.ndarray, s_mm: np.ndarray, s_peak_mm: float, max_lines: int) -> tuple[int, ...]:
+    """:func:`~controller.analysis._arrays.lines_near`, without its sort when the lines of the
+    zone are non-decreasing (the usual case: then the distinct lines are where they change)."""
+    step = np.diff(line)
+    if line.size and not (step < 0).any():
+        distinct = line[np.r_[True, step != 0]]
+        if distinct.size <= max_lines:
+            return tuple(int(x) for x in distinct)
+    return lines_near(line, s_mm, s_peak_mm, max_lines)
 
 
 def slowdown(t_s: np.ndarray, s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndarray,
@@ -341,7 +362,7 @@ def _slow_zones(t, s, r, feed_prog, line, binding, names, cls, start, stop, w_t,
         name = "" if mode is None or mode[z] < 0 else names.get(int(mode[z]), str(int(mode[z])))
         zones.append(SlowZone(float(s[a]), float(s[b - 1]), float(t[a]), float(t[b - 1] - t[a]),
                               float(lost_run[z]), float(r[i_min[k]]), name,
-                              lines_near(line[a:b], s[a:b], s[i_min[k]], max_lines)))
+                              _lines_near(line[a:b], s[a:b], s[i_min[k]], max_lines)))
     shares: tuple[tuple[str, float], ...] = ()
     if code is not None and w_t[cls >= 0].sum() > 0:
         per = np.bincount(code[low], weights=w_t[low])

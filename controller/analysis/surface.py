@@ -190,16 +190,37 @@ def surface_proxies(t_s: np.ndarray, pos_mm: np.ndarray, feed_mm_s: np.ndarray,
         wc = w[cruise]
         mean = np.sum(wc * r) / np.sum(wc)
         feed_cv = float(np.sqrt(np.sum(wc * (r - mean) ** 2) / np.sum(wc)) / mean)
-    acc, jerk = axis_derivatives(pos, cycle)
-    changes = sign_changes(acc, deadband_mm_s2)
+    # per axis on 1-D arrays (the (N, 3) reductions are several times slower), with the numbers
+    # of axis_derivatives and of the (N, 3) reductions: an axis-0 mean of (N, 3) adds the rows in
+    # order, as cumsum does, and an axis-1 sum of 3 columns is ((x + y) + z)
+    acc_rms, jerk_rms, acc_max, jerk_max, changes = [], [], [], [], np.zeros(3, np.int64)
+    acc_sq = jerk_sq = None
+    for c, x in enumerate(np.ascontiguousarray(pos.T)):
+        d2 = np.diff(np.diff(x))
+        a, j = d2 / cycle**2, np.diff(d2) / cycle**3
+        a2, j2 = a * a, j * j
+        acc_rms.append(np.sqrt(np.cumsum(a2)[-1] / a2.size))
+        jerk_rms.append(np.sqrt(np.cumsum(j2)[-1] / j2.size))
+        acc_max.append(np.max(np.abs(a)))
+        jerk_max.append(np.max(np.abs(j)))
+        changes[c] = _sign_changes_1d(a, deadband_mm_s2)
+        acc_sq = a2 if acc_sq is None else acc_sq + a2
+        jerk_sq = j2 if jerk_sq is None else jerk_sq + j2
     duration = float(t[-1] - t[0])
     return SurfaceProxies(
         feed_cv, float(w[cruise].sum() / w[cutting].sum()) if w[cutting].sum() > 0 else 0.0,
         int(runs(cruise)[0].size),
-        _tuple3(np.sqrt(np.mean(acc**2, axis=0))), _tuple3(np.sqrt(np.mean(jerk**2, axis=0))),
-        float(np.sqrt(np.mean(np.sum(acc**2, axis=1)))), float(np.sqrt(np.mean(np.sum(jerk**2, axis=1)))),
-        _tuple3(np.max(np.abs(acc), axis=0)), _tuple3(np.max(np.abs(jerk), axis=0)),
+        _tuple3(acc_rms), _tuple3(jerk_rms),
+        float(np.sqrt(np.mean(acc_sq))), float(np.sqrt(np.mean(jerk_sq))),
+        _tuple3(acc_max), _tuple3(jerk_max),
         tuple(int(c) for c in changes), _tuple3(changes / duration if duration > 0 else changes * 0.0))
+
+
+def _sign_changes_1d(a: np.ndarray, deadband: float) -> int:
+    """:func:`sign_changes` of one column a (N,)."""
+    sgn = np.sign(a) * (np.abs(a) > deadband)
+    sgn = sgn[sgn != 0]
+    return int(np.count_nonzero(sgn[1:] != sgn[:-1]))
 
 
 def _tuple3(x) -> tuple[float, float, float]:
