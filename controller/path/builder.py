@@ -274,7 +274,7 @@ def _stops_here(block: Block) -> bool:
 def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
     n_blocks = len(blocks)
     block_s, block_end = np.zeros(n_blocks), np.zeros(n_blocks)
-    cols = {k: [] for k in ("family", "member", "s_start", "length", "kind", "first", "last")}
+    rows: list[tuple] = []  # per element: family, member, s_start, length, kind, first, last
     line_ends, arcs, curves, events = [], [], [], []
     blend_starts = []  # (s, block) where a corner blend begins inside its block
     s = 0.0
@@ -289,15 +289,14 @@ def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
             if s > s0 and isinstance(geom, BlendSegment):
                 blend_starts.append((s, first))
             store = line_ends if family == LINE else arcs if family == ARC else curves
-            for key, value in zip(cols, (family, len(store), s, length, kind_code, first, last)):
-                cols[key].append(value)
+            rows.append((family, len(store), s, length, kind_code, first, last))
             store.append(geom)
             s += length
         if group.kind == "spline":
             local = group.block_local_s
             block_s[group.first : group.last + 1] = s0 + local
             block_end[group.first : group.last + 1] = s0 + np.append(local[1:], group.end_local_s)
-            piece_starts = np.array(cols["s_start"][-len(group.pieces):])
+            piece_starts = np.array([r[2] for r in rows[-len(group.pieces):]])
             for j in range(group.first, group.last + 1):
                 inside = block_end[j] < s - 1e-12 and not np.any(np.abs(piece_starts - block_end[j]) <= 1e-12)
                 if inside and _stops_here(blocks[j]):
@@ -305,6 +304,8 @@ def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
         else:
             block_s[group.first], block_end[group.first] = s0, s
     events.sort(key=lambda ev: (ev.s_mm, ev.block_index))
+    names = ("family", "member", "s_start", "length", "kind", "first", "last")
+    cols = dict(zip(names, zip(*rows))) if rows else {k: () for k in names}
     lines = LineFamily(np.array([p[0] for p in line_ends], float).reshape(-1, 3),
                        np.array([p[1] for p in line_ends], float).reshape(-1, 3))
     geometry = Geometry(cols["family"], cols["member"], cols["s_start"], cols["length"], lines,
