@@ -67,6 +67,10 @@ _new_tuple = tuple.__new__
 _RAPID, _LINEAR = Motion.RAPID, Motion.LINEAR
 _G01 = {"0": "G0", "00": "G0", "0.": "G0", "0.0": "G0", "1": "G1", "01": "G1", "1.": "G1", "1.0": "G1"}
 
+# The plainest lines, ``[N..] [G..] [X..] [Y..] [Z..] [F..]`` in this order, upper case: run()
+# takes them without a call (same numbers as _FAST_WORD finds; anything else goes the usual way).
+_NUM = r"([-+]?(?:\d+\.?\d*|\.\d+))[ \t]*"
+_CANON_LINE = re.compile(r"[ \t]*" + "".join(f"(?:{c}[ \t]*{_NUM})?" for c in "NGXYZF"))
 # A plain line: letter+number words only (the bulk of CAM output).
 _FAST_LINE = re.compile(r"[ \t]*(?:[A-NP-Z][ \t]*[-+]?(?:\d+\.?\d*|\.\d+)[ \t]*)*")
 _FAST_WORD = re.compile(r"([A-Z])[ \t]*([-+]?(?:\d+\.?\d*|\.\d+))")
@@ -184,8 +188,10 @@ class Interpreter:
         src = self.src
         read_line = src.read_line
         fast_line, fast_words, simple = _FAST_LINE.fullmatch, _FAST_WORD.findall, self._simple
+        canon, g01, new_tuple, name = _CANON_LINE.fullmatch, _G01.get, _new_tuple, self.name
+        rapid, linear, exact, per_min = _RAPID, _LINEAR, PathMode.EXACT_STOP, S_PER_MIN
         while not self.ended:
-            line_no = src.next_line_number
+            line_no = src._next + 1  # src.next_line_number, without the property call
             text = read_line()
             if text is None:
                 break
@@ -197,6 +203,39 @@ class Interpreter:
                 break
             self._line_no = line_no
             self._line_text = text
+            # _simple inlined for the plainest lines (same decisions, same arithmetic); it matches
+            # upper-case text only, so ``text`` is its own upper-case form
+            m = canon(text)
+            if m is not None and not (self.spline_open or self.feed_per_rev):
+                n, g, x, y, z, f = m.groups()
+                motion = self.motion if g is None else g01(g)
+                if motion == "G0" or motion == "G1":
+                    feed_mm_min = self.feed_mm_min if f is None else float(f)
+                    moves = x is not None or y is not None or z is not None
+                    if (f is None or feed_mm_min > 0) and not (moves and motion == "G1" and feed_mm_min is None):
+                        self.motion = motion
+                        self.feed_mm_min = feed_mm_min
+                        if not moves:
+                            continue
+                        cur, k = self.pos, self.length_scale
+                        if self.incremental:
+                            end = (cur[0] + float(x) * k if x is not None else cur[0],
+                                   cur[1] + float(y) * k if y is not None else cur[1],
+                                   cur[2] + float(z) * k if z is not None else cur[2])
+                        else:
+                            off = self.offset
+                            end = (float(x) * k + off[0] if x is not None else cur[0],
+                                   float(y) * k + off[1] if y is not None else cur[1],
+                                   float(z) * k + off[2] if z is not None else cur[2])
+                        modal = self.modal
+                        self.pos = end
+                        self.block_count += 1
+                        yield new_tuple(Block, (
+                            new_tuple(SourceLocation, (name, line_no, 1, text)),
+                            rapid if motion == "G0" else linear, cur, end,
+                            (feed_mm_min or 0.0) * self.feed_scale / per_min, modal, None, None, 0.0,
+                            modal.path_mode is exact, None if n is None else int(float(n)), ""))
+                        continue
             upper = text.upper() if text.isascii() else text.translate(ASCII_UPPER)
             if fast_line(upper):  # the bulk of CAM output, without building words
                 block = simple(fast_words(upper))

@@ -21,6 +21,13 @@ from pathlib import Path
 CHUNK_BYTES = 1 << 20
 
 
+def _decode(raw: bytes) -> str:
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
+
+
 class LineSource:
     """Sequential line reader with ``seek_line`` for jumps.
 
@@ -45,7 +52,7 @@ class LineSource:
         self._fh.seek(byte_offset)
         self._chunk_offset = byte_offset  # byte offset of the next unread chunk text
         self._rest = b""  # incomplete last line of the previous chunk
-        self._lines: list[bytes] = []
+        self._lines: list[str] = []  # the decoded lines of the current chunk, without endings
         self._i = 0
         self._next = line_index  # 0-based index of the next line returned
         self._eof = False
@@ -90,29 +97,36 @@ class LineSource:
                 self._rest = b""
                 if not head:
                     return False
-            pieces = head.splitlines(keepends=True)
             first, known = self._next, len(self._offsets)  # first <= known: we only seek to known lines
-            if first + len(pieces) > known:
-                starts = list(accumulate((len(p) for p in pieces[:-1]), initial=self._chunk_offset))
-                self._offsets.extend(starts[known - first :])
+            if head.isascii() and b"\r" not in head:
+                # the common case, split in one go: ASCII (1 byte a character), '\n' endings only
+                lines = head.decode("ascii").split("\n")
+                if head.endswith(b"\n"):
+                    lines.pop()  # the empty text after the last '\n'
+                if first + len(lines) > known:
+                    starts = list(accumulate((len(t) + 1 for t in lines[:-1]), initial=self._chunk_offset))
+                    self._offsets.extend(starts[known - first :])
+            else:
+                pieces = head.splitlines(keepends=True)
+                if first + len(pieces) > known:
+                    starts = list(accumulate((len(p) for p in pieces[:-1]), initial=self._chunk_offset))
+                    self._offsets.extend(starts[known - first :])
+                lines = [_decode(p.rstrip(b"\r\n")) for p in pieces]
             self._chunk_offset += len(head)
-            self._lines = pieces
+            self._lines = lines
             self._i = 0
             return True
 
     def read_line(self) -> str | None:
         """Return the next line (without its ending) or None at the end."""
-        if self._i >= len(self._lines):
+        i = self._i
+        if i >= len(self._lines):
             if not self._load():
                 return None
-        raw = self._lines[self._i]
-        self._i += 1
+            i = 0
+        self._i = i + 1
         self._next += 1
-        raw = raw.rstrip(b"\r\n")
-        try:
-            return raw.decode("utf-8")
-        except UnicodeDecodeError:
-            return raw.decode("latin-1")
+        return self._lines[i]
 
     def seek_line(self, line_number: int) -> None:
         """Make ``line_number`` (1-based) the next line returned.

@@ -371,6 +371,41 @@ def test_line_source_chunks(monkeypatch):
     assert src.read_line() == "G1 X16"
 
 
+
+def test_line_source_ascii_chunks_mixed_with_other_chunks(monkeypatch):
+    import controller.nc.source as source
+
+    monkeypatch.setattr(source, "CHUNK_BYTES", 16)
+    # ASCII '\n'-only chunks (split as text) between chunks with '\r' or Latin-1 bytes
+    rows = [f"G1 X{i}".encode() + (b"\xb0" if i % 9 == 4 else b"") + (b"\r\n" if i % 7 == 3 else b"\n")
+            for i in range(60)]
+    src = LineSource("x", b"".join(rows) + b"\nX9")
+    expected = [r.rstrip(b"\r\n").decode("latin-1") for r in rows] + ["", "X9", None]
+    assert [src.read_line() for _ in range(63)] == expected
+    for line in (1, 2, 17, 40, 61, 62):
+        src.seek_line(line)
+        assert src.next_line_number == line and src.read_line() == expected[line - 1]
+
+
+@pytest.mark.parametrize("setup", ["G21 G90 G64", "G20 G90 G64", "G21 G91 G64", "G20 G91 G61.1", "G21 G92 X3 Y-2 Z1"])
+def test_plain_lines_fast_path_equals_the_general_path(setup):
+    # upper-case N G X Y Z F lines in that order take run()'s inline path; lower case and
+    # other orders go through _simple or the word path: the blocks must be the same
+    lines = ["N5 G0 X1 Y2 Z3", "G1 X1.5 F100", " Y-2.25 Z-.5", "X+3. Y0 Z0 F250.5", "N7", "G0", "Z-0",
+             "G01 X2", "Y4", "G1 F80", "X-1 Y-1 Z-1", "N10G1X.5Y.25F60", ""]
+    text = "\n".join([setup] + lines)
+    other = "\n".join([setup] + [line.lower() for line in lines])
+    reordered = "\n".join([setup] + [" ".join(reversed(line.split())) for line in lines])
+    base = blocks(text, "linuxcnc")
+    assert len(base) == 9
+    for variant in (other, reordered):
+        got = blocks(variant, "linuxcnc")
+        assert [b[1:] for b in got] == [b[1:] for b in base]
+        assert [(b.loc.line, b.loc.column) for b in got] == [(b.loc.line, b.loc.column) for b in base]
+        assert all(a.modal is b.modal or a.modal == b.modal for a, b in zip(got, base))
+    assert [str(b.end_mm[2]) for b in base] == [str(b.end_mm[2]) for b in blocks(other, "linuxcnc")]
+
+
 # ---------------------------------------------------------------- dialects
 @pytest.mark.parametrize("name,text,dialect", [
     ("a.nc", "BSPLINE\nX1", Dialect.SINUMERIK),
