@@ -147,14 +147,16 @@ def _top_speed(t, j, v0, v1, a0):
 def _phase_use(prof: PieceTable):
     """Per phase (r, 7) of every row: top speed, largest positive and negative acceleration,
     |jerk|, live."""
-    b = prof.buf
-    t, j = b[:, 0:7], b[:, 7:14]
-    a0, a1 = b[:, 30:37], b[:, 31:38]
+    # axis-major copy: the (7, r) phase columns are contiguous (the results are their (r, 7)
+    # transposes, the same numbers element by element)
+    b = np.ascontiguousarray(prof.buf.T)
+    t, j = b[0:7], b[7:14]
+    a0, a1 = b[30:37], b[31:38]
     live = t > 0.0
-    v_top = _top_speed(t, j, b[:, 22:29], b[:, 23:30], a0)
+    v_top = _top_speed(t, j, b[22:29], b[23:30], a0)
     up = np.where(live, np.maximum(np.maximum(a0, a1), 0.0), 0.0)
     down = np.where(live, np.maximum(-np.minimum(a0, a1), 0.0), 0.0)
-    return v_top, up, down, np.where(live, np.abs(j), 0.0), live
+    return v_top.T, up.T, down.T, np.where(live, np.abs(j), 0.0).T, live.T
 
 
 def _phase_budget(budget: AxisBudget, samples, v_top: np.ndarray, a_used=None) -> np.ndarray:
@@ -176,9 +178,9 @@ def _reduce_phases(vals: np.ndarray, first: np.ndarray, counts: np.ndarray, shap
     return np.where(counts > 0, out, np.inf).reshape(shape)
 
 
-def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray) -> np.ndarray:
+def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray, top: bool = False):
     """True per row of ``prof`` (the pieces ``pieces``) if every phase keeps the axes within
-    limits at the speeds it really has."""
+    limits at the speeds it really has (and, with ``top``, each row's top speed)."""
     v_top, up, down, jerk, live = _phase_use(prof)
     samples = _phase_samples(vl, chain, prof, pieces, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
     local = budget.at(samples[0])
@@ -186,7 +188,8 @@ def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray) -
     j_lim = _phase_budget(local, samples, v_top, np.maximum(up, down))
     tol = 1.0 + 1e-9
     ok = ~live | ((up <= a_lim * tol) & (down <= a_lim * tol) & (jerk <= j_lim * tol))
-    return np.all(ok, axis=1) & _monotone(prof, None)
+    fit = np.all(ok, axis=1) & _monotone(prof, None)
+    return (fit, np.max(v_top, axis=1)) if top else fit
 
 
 def solve_step(prof: PieceTable, rows: np.ndarray, d, v0, v1, a, j) -> None:
@@ -371,7 +374,7 @@ _WORTH = 1.02  # re-plan a piece only if a local budget is at least 2 % above th
 
 
 def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np.ndarray,
-                prof: PieceTable, rows: np.ndarray, d, v, vmax, a, j) -> None:
+                prof: PieceTable, rows: np.ndarray, d, v, vmax, a, j) -> np.ndarray:
     """Plan pieces ``rows``, then give each phase the budget it has where and how fast it runs.
 
     First with the piece-wide limits at v_lim (always valid).  The path acceleration and jerk
@@ -381,14 +384,20 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     the lowest budget over the accelerating/braking phases (``_ACCEL_STEPS``), each with the
     jerk budget left at that acceleration (otherwise just the full local budgets).  A
     candidate is kept only if every phase fits at its own speeds (``_fits``) and it is faster.
+
+    Returns the top speed of each solved piece (rows ``rows``): the largest
+    ``phase_top_speed``.
     """
     top = np.maximum(v[rows], v[rows + 1])
     step = (vmax[rows] <= top) & (top > 0.0)
     st = rows[step]
     solve_step(prof, st, d[st], v[st], v[st + 1], a[st], j[st])
-    rows = rows[~step]
+    out_top = np.empty(rows.size)
+    out_top[step] = np.max(phase_top_speed(prof, st), axis=1)
+    not_step = ~step
+    rows = rows[not_step]
     if rows.size == 0:
-        return
+        return out_top
     # the pieces are solved in a table of their own (rows 0..r-1), copied into prof at the end
     d_r, v0_r, v1_r, vmax_r = d[rows], v[rows], v[rows + 1], vmax[rows]
     a0, j0 = a[rows], j[rows]
@@ -404,6 +413,7 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     a_up = np.where(np.isfinite(a_up), np.maximum(a_up, a0), a0)
     a_dn = np.where(np.isfinite(a_dn), np.maximum(a_dn, a0), a0)
     best = loc.t.sum(axis=1)
+    loc_top = np.max(v_top, axis=1)
     # only the adaptive split makes the jerk budget depend on the acceleration used
     _, _, first, counts = samples
     jerk_at = local.jerk_at_speed(np.repeat(v_top.ravel(), counts))  # the jerk budget at each sample's speed
@@ -420,10 +430,14 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
         cand = PieceTable(g.size)
         solve_piece(ruck, cand, np.arange(g.size), d_r[g], v0_r[g], v1_r[g], vmax_r[g], cu[g], cd[g], cj[g])
         dur = cand.t.sum(axis=1)
-        good = _fits(budget, vl, chain, cand, rows[g]) & (dur < best[g])
+        fit, cand_top = _fits(budget, vl, chain, cand, rows[g], top=True)
+        good = fit & (dur < best[g])
         best[g[good]] = dur[good]
         loc.buf[g[good]] = cand.buf[good]
+        loc_top[g[good]] = cand_top[good]
     prof.buf[rows] = loc.buf
+    out_top[not_step] = loc_top
+    return out_top
 
 
 def speed_at(prof: PieceTable, rows: np.ndarray, rel_mm: np.ndarray) -> np.ndarray:

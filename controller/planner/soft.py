@@ -167,12 +167,13 @@ def _gentle_steps(vl: VelocityLimit) -> np.ndarray:
 
 
 def _violations(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, rows: np.ndarray,
-                gentle: np.ndarray, dense: bool = False) -> np.ndarray:
+                gentle: np.ndarray, dense: bool = False, top: np.ndarray | None = None) -> np.ndarray:
     """Samples to insert as critical points where the plan is faster than v_lim (rule 6).
 
     Per violating piece its worst sample, plus every violating sample on a gentle stretch of
     v_lim (both neighbouring steps gentle), where a staircase of a = 0 steps can hug v_lim;
-    with ``dense`` every violating sample.
+    with ``dense`` every violating sample.  ``top``: the rows' top speeds (the largest
+    ``phase_top_speed``) if known (``solve_local`` returns them).
     """
     lo, hi = chain[rows], chain[rows + 1]
     counts = hi - lo - 1
@@ -184,7 +185,8 @@ def _violations(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, rows: np
     q = lo[owner] + 1 + (np.arange(total) - first[owner])
     v_lim = vl.v_mm_s[q]
     # only samples whose v_lim is below the piece's top speed can be violated
-    top = np.max(phase_top_speed(prof, rows), axis=1)
+    if top is None:
+        top = np.max(phase_top_speed(prof, rows), axis=1)
     maybe = np.flatnonzero(v_lim < top[owner])
     owner, q, v_lim = owner[maybe], q[maybe], v_lim[maybe]
     if q.size == 0:
@@ -234,8 +236,8 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
             d, a, j, vmax = lims
             v = s_curve_passes(vl.v_mm_s[chain], d, a, j)
             new_prof, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof)
-            solve_local(ruck, vl, budget, chain, new_prof, fresh, d, v, vmax, a, j)
-            inserts = _violations(vl, chain, new_prof, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE)
+            top = solve_local(ruck, vl, budget, chain, new_prof, fresh, d, v, vmax, a, j)
+            inserts = _violations(vl, chain, new_prof, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE, top=top)
             old_chain, old_v, prof = chain, v, new_prof
             if inserts.size == 0:
                 break
