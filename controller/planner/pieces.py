@@ -133,8 +133,8 @@ def _sel(prof: PieceTable, rows) -> np.ndarray:
 def phase_top_speed(prof: PieceTable, rows: np.ndarray | None = None) -> np.ndarray:
     """Top speed of each phase (r, 7) of pieces ``rows`` (an acceleration zero inside counts);
     every row for ``rows = None``."""
-    b = _sel(prof, rows)
-    return _top_speed(b[:, 0:7], b[:, 7:14], b[:, 22:29], b[:, 23:30], b[:, 30:37])
+    b = np.ascontiguousarray(_sel(prof, rows).T)  # axis-major: contiguous (7, r) phase columns
+    return _top_speed(b[0:7], b[7:14], b[22:29], b[23:30], b[30:37]).T
 
 
 def _top_speed(t, j, v0, v1, a0):
@@ -167,6 +167,8 @@ def _phase_budget(budget: AxisBudget, samples, v_top: np.ndarray, a_used=None) -
     _, _, first, counts = samples
     if a_used is None:
         vals = budget.accel_mm_s2(None, np.repeat(v_top.ravel(), counts))
+    elif not budget.adaptive:  # the fixed split's jerk budget depends on neither v nor s̈
+        vals = budget.jerk_mm_s3(None, None, None)
     else:
         vals = budget.jerk_mm_s3(None, np.repeat(v_top.ravel(), counts), np.repeat(a_used.ravel(), counts))
     return _reduce_phases(vals, first, counts, v_top.shape)
@@ -174,8 +176,11 @@ def _phase_budget(budget: AxisBudget, samples, v_top: np.ndarray, a_used=None) -
 
 def _reduce_phases(vals: np.ndarray, first: np.ndarray, counts: np.ndarray, shape) -> np.ndarray:
     """Minimum of per-sample values over each phase's run (inf for a phase without samples)."""
-    out = np.minimum.reduceat(np.append(vals, np.inf), first)
-    return np.where(counts > 0, out, np.inf).reshape(shape)
+    out = np.full(counts.size, np.inf)
+    some = np.flatnonzero(counts > 0)
+    if some.size:  # the runs of the phases with samples tile ``vals`` in order
+        out[some] = np.minimum.reduceat(vals, first[some])
+    return out.reshape(shape)
 
 
 def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray, top: bool = False):
@@ -416,11 +421,17 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     loc_top = np.max(v_top, axis=1)
     # only the adaptive split makes the jerk budget depend on the acceleration used
     _, _, first, counts = samples
-    jerk_at = local.jerk_at_speed(np.repeat(v_top.ravel(), counts))  # the jerk budget at each sample's speed
-    row_counts = counts.reshape(-1, 7).sum(axis=1)
+    if budget.adaptive:
+        jerk_at = local.jerk_at_speed(np.repeat(v_top.ravel(), counts))  # the jerk budget at each sample's speed
+        row_counts = counts.reshape(-1, 7).sum(axis=1)
+    else:  # the fixed split's jerk budget depends on neither v nor s̈: reduce it once
+        j_fixed = _reduce_phases(local.jerk_mm_s3(None, None, None), first, counts, v_top.shape)
     for step in _ACCEL_STEPS if budget.adaptive else (1.0,):
         cu, cd = a0 + step * (a_up - a0), a0 + step * (a_dn - a0)
-        j_lim = _reduce_phases(jerk_at(np.repeat(np.maximum(cu, cd), row_counts)), first, counts, v_top.shape)
+        if budget.adaptive:
+            j_lim = _reduce_phases(jerk_at(np.repeat(np.maximum(cu, cd), row_counts)), first, counts, v_top.shape)
+        else:
+            j_lim = j_fixed
         cj = np.min(np.where(jerk > 0.0, j_lim, np.inf), axis=1)
         cj = np.where(np.isfinite(cj), np.maximum(cj, j0), j0)
         grow = (cu > a0 * _WORTH) | (cd > a0 * _WORTH) | (cj > j0 * _WORTH)
@@ -493,14 +504,14 @@ def _cubic_time(p0, v0, a0, j, t_end, target, start=None):
 
 def _monotone(prof: PieceTable, rows: np.ndarray) -> np.ndarray:
     """Per piece: never reverses (v >= 0) and ends at its target distance."""
-    b = _sel(prof, rows)
-    t, j = b[:, 0:7], b[:, 7:14]
-    v0, a0 = b[:, 22:29], b[:, 30:37]
+    b = np.ascontiguousarray(_sel(prof, rows).T)  # axis-major: contiguous (7, r) phase columns
+    t, j = b[0:7], b[7:14]
+    v0, a0 = b[22:29], b[30:37]
     with np.errstate(divide="ignore", invalid="ignore"):
         tau = np.where(j != 0.0, -a0 / j, 0.0)
     inside = (tau > 0.0) & (tau < t)
     v_ext = np.where(inside, v0 + tau * (a0 + 0.5 * j * tau), np.inf)
-    v_min = np.minimum(np.min(b[:, 22:30], axis=1), np.min(v_ext, axis=1))
+    v_min = np.minimum(np.min(b[22:30], axis=0), np.min(v_ext, axis=0))
     return v_min >= -1e-6
 
 
