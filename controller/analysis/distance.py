@@ -301,14 +301,20 @@ class PolylineIndex:
             median = float(np.median(positive)) if positive.size else 1.0
             piece_mm = max(2.0 * median, float(length.sum()) / (2.0 * length.size), 1e-9)
         n_piece = np.maximum(1, np.ceil(length / piece_mm)).astype(np.int64)
+        # the midpoints column by column (gathers and products on 1-D arrays: faster, same numbers)
         if np.all(n_piece == 1):  # dense samples: one piece per segment
             seg = np.arange(length.size)
-            mid = a + 0.5 * d
+            mid = np.empty((length.size, 3))
+            for c in range(3):
+                mid[:, c] = table[c] + 0.5 * table[3 + c]
             n_piece = None
         else:
             seg = np.repeat(np.arange(length.size), n_piece)
             k = np.arange(seg.size) - np.repeat(np.cumsum(n_piece) - n_piece, n_piece)
-            mid = a[seg] + d[seg] * ((k + 0.5) / n_piece[seg])[:, None]
+            f = (k + 0.5) / np.take(n_piece, seg)
+            mid = np.empty((seg.size, 3))
+            for c in range(3):
+                mid[:, c] = np.take(table[c], seg) + np.take(table[3 + c], seg) * f
         half = float(np.max(length / (2.0 * (1 if n_piece is None else n_piece))))
         # the midpoint-split tree builds ~2x faster and answers these queries as fast
         tree = cKDTree(mid, balanced_tree=False)
@@ -451,6 +457,8 @@ def _pick(index: PolylineIndex, q: np.ndarray, dist2: np.ndarray, seg: np.ndarra
     rows = np.arange(len(dist2))
     j = np.argmin(dist2, axis=1)
     tie = dist2 == dist2[rows, j][:, None]
+    if np.count_nonzero(tie) == len(dist2):  # one minimum per row: no tie anywhere
+        return j
     tie &= seg != seg[rows, j][:, None]
     n_tie = tie[:, 0].astype(np.int8)  # column sums: a reduction over 4-5 columns is slow
     for c in range(1, tie.shape[1]):

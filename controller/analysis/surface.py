@@ -282,11 +282,13 @@ class CurvatureContinuity:
 
 def _left_limit(x: np.ndarray, s: np.ndarray, i: np.ndarray, same_block: np.ndarray) -> np.ndarray:
     """Value at s[i] extrapolated linearly from samples i−2, i−1 (constant if i−2 is elsewhere)."""
-    x1, x2 = x[i - 1], x[np.maximum(i - 2, 0)]
-    ds_prev = s[i - 1] - s[np.maximum(i - 2, 0)]
+    i1, i2 = i - 1, np.maximum(i - 2, 0)
+    x1, x2 = np.take(x, i1, axis=0), np.take(x, i2, axis=0)  # np.take: faster than fancy row indexing
+    s1 = np.take(s, i1)
+    ds_prev = s1 - np.take(s, i2)
     with np.errstate(divide="ignore", invalid="ignore"):
         slope = np.where((same_block & (ds_prev > 0.0))[:, None], (x1 - x2) / ds_prev[:, None], 0.0)
-    return x1 + slope * (s[i] - s[i - 1])[:, None]
+    return x1 + slope * (np.take(s, i) - s1)[:, None]
 
 
 def curvature_continuity(s_mm: np.ndarray, curvature: np.ndarray, block: np.ndarray,
@@ -319,13 +321,13 @@ def curvature_continuity(s_mm: np.ndarray, curvature: np.ndarray, block: np.ndar
     joint = np.flatnonzero(block[1:] != block[:-1]) + 1
     same = (joint >= 2) & (block[np.maximum(joint - 2, 0)] == block[joint - 1])
     before = _left_limit(k, s, joint, same)
-    jump = np.linalg.norm(k[joint] - before, axis=1)
+    jump = np.linalg.norm(np.take(k, joint, axis=0) - before, axis=1)
     angle = np.full(joint.size, np.nan)
     if tangent is not None:
         tan = np.asarray(tangent, dtype=float).reshape(s.size, 3)
         t_in = _left_limit(tan, s, joint, same)
         t_in /= np.maximum(np.linalg.norm(t_in, axis=1), 1e-300)[:, None]
-        cos = np.clip(np.einsum("ij,ij->i", t_in, tan[joint]), -1.0, 1.0)
+        cos = np.clip(np.einsum("ij,ij->i", t_in, np.take(tan, joint, axis=0)), -1.0, 1.0)
         angle = np.arccos(cos)
     knee = angle > knee_rad
     jump = np.where(knee, np.nan, jump)
