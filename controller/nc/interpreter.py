@@ -71,6 +71,12 @@ _G01 = {"0": "G0", "00": "G0", "0.": "G0", "0.0": "G0", "1": "G1", "01": "G1", "
 # takes them without a call (same numbers as _FAST_WORD finds; anything else goes the usual way).
 _NUM = r"([-+]?(?:\d+\.?\d*|\.\d+))[ \t]*"
 _CANON_LINE = re.compile(r"[ \t]*" + "".join(f"(?:{c}[ \t]*{_NUM})?" for c in "NGXYZF"))
+# ISO arcs the same way: ``[N..] [G2|G3] [X..] [Y..] [Z..] (I.. J.. K.. | R..) [F..]``.
+_ARC_LINE = re.compile(r"[ \t]*" + "".join(f"(?:{c}[ \t]*{_NUM})?" for c in "NGXYZ")
+                       + "(?:" + "".join(f"(?:{c}[ \t]*{_NUM})?" for c in "IJK") + f"|R[ \t]*{_NUM})"
+                       + f"(?:F[ \t]*{_NUM})?")
+_G23 = {"2": "G2", "02": "G2", "2.": "G2", "2.0": "G2", "3": "G3", "03": "G3", "3.": "G3", "3.0": "G3"}
+_ARC_CW, _ARC_CCW = Motion.ARC_CW, Motion.ARC_CCW
 # A plain line: letter+number words only (the bulk of CAM output).
 _FAST_LINE = re.compile(r"[ \t]*(?:[A-NP-Z][ \t]*[-+]?(?:\d+\.?\d*|\.\d+)[ \t]*)*")
 _FAST_WORD = re.compile(r"([A-Z])[ \t]*([-+]?(?:\d+\.?\d*|\.\d+))")
@@ -190,6 +196,7 @@ class Interpreter:
         fast_line, fast_words, simple = _FAST_LINE.fullmatch, _FAST_WORD.findall, self._simple
         canon, g01, new_tuple, name = _CANON_LINE.fullmatch, _G01.get, _new_tuple, self.name
         rapid, linear, exact, per_min = _RAPID, _LINEAR, PathMode.EXACT_STOP, S_PER_MIN
+        arc_line, iso = _ARC_LINE.fullmatch, self.iso
         while not self.ended:
             line_no = src._next + 1  # src.next_line_number, without the property call
             text = read_line()
@@ -235,6 +242,14 @@ class Interpreter:
                             rapid if motion == "G0" else linear, cur, end,
                             (feed_mm_min or 0.0) * self.feed_scale / per_min, modal, None, None, 0.0,
                             modal.path_mode is exact, None if n is None else int(float(n)), ""))
+                        continue
+            elif iso:
+                m = arc_line(text)
+                if m is not None and not (self.spline_open or self.feed_per_rev):
+                    block = self._plain_arc(m.groups(), line_no, text)
+                    if block is not None:
+                        self.block_count += 1
+                        yield block
                         continue
             upper = text.upper() if text.isascii() else text.translate(ASCII_UPPER)
             if fast_line(upper):  # the bulk of CAM output, without building words
@@ -382,6 +397,60 @@ class Interpreter:
                                    modal.path_mode is PathMode.EXACT_STOP, n, ""))
         self.pos = end
         return block
+
+    def _plain_arc(self, groups, line_no: int, text: str) -> Block | None:
+        """An ISO ``_ARC_LINE`` arc as the general path makes it (scan, sort, resolve, commit).
+
+        None (and nothing changed) for anything the general path would refuse or warn about:
+        it then reads the line itself and reports it.
+        """
+        n, g, x, y, z, i, j, k, r, f = groups
+        motion = self.motion if g is None else _G23.get(g)
+        if motion != "G2" and motion != "G3":
+            return None
+        feed_mm_min = self.feed_mm_min if f is None else float(f)
+        if feed_mm_min is None or feed_mm_min <= 0:
+            return None
+        cur, ls, off = self.pos, self.length_scale, self.offset
+        if self.incremental:  # _target()
+            end = (cur[0] + float(x) * ls if x is not None else cur[0],
+                   cur[1] + float(y) * ls if y is not None else cur[1],
+                   cur[2] + float(z) * ls if z is not None else cur[2])
+        else:
+            end = (float(x) * ls + off[0] if x is not None else cur[0],
+                   float(y) * ls + off[1] if y is not None else cur[1],
+                   float(z) * ls + off[2] if z is not None else cur[2])
+        modal = self.modal
+        if r is not None:  # _arc(), radius form
+            if x is None and y is None and z is None:
+                return None  # no move: no block (the general path commits the modal words)
+            radius = float(r) * ls
+            if radius == 0 or cur == end:
+                return None
+            arc = ArcData(center_mm=None, radius_mm=radius, turns=0)
+        else:  # _arc(), centre form
+            words = (i, j, k)
+            if words == (None, None, None) or words[modal.plane.value[2]] is not None:
+                return None
+            centre = list(cur)
+            absolute = self.arc_center_absolute
+            for axis, word in enumerate(words):
+                if word is not None:
+                    v = float(word) * ls
+                    centre[axis] = v + off[axis] if absolute else cur[axis] + v
+            arc = ArcData(center_mm=(centre[0], centre[1], centre[2]), radius_mm=None, turns=0)
+        # commit, as _resolve() / _motion_block() / _commit() do for such a line
+        self._m98_words = (None, None)
+        self.motion = motion
+        self.feed_mm_min = feed_mm_min
+        self.spline_open = False
+        self.spline_kind = None
+        self.spline_degree = 3
+        self.pos = end
+        return _new_tuple(Block, (
+            _new_tuple(SourceLocation, (self.name, line_no, 1, text)), _ARC_CW if motion == "G2" else _ARC_CCW,
+            cur, end, feed_mm_min * self.feed_scale / S_PER_MIN, modal, arc, None, 0.0,
+            modal.path_mode is PathMode.EXACT_STOP, None if n is None else int(float(n)), ""))
 
     # ----------------------------------------------------- step 2: sorting
     def _execute(self, words: list[Word]):

@@ -406,6 +406,30 @@ def test_plain_lines_fast_path_equals_the_general_path(setup):
     assert [str(b.end_mm[2]) for b in base] == [str(b.end_mm[2]) for b in blocks(other, "linuxcnc")]
 
 
+
+@pytest.mark.parametrize("dialect", ["linuxcnc", "fanuc"])
+@pytest.mark.parametrize("setup", ["G17 G21 G90", "G18 G20 G90", "G19 G21 G91", "G17 G20 G91 G92 X1 Y2 Z3"])
+def test_plain_arcs_fast_path_equals_the_general_path(setup, dialect):
+    # upper-case N G X Y Z (I J K | R) F arcs take run()'s arc path; lower case goes the word way
+    lines = ["G1 X1 Y1 Z1 F100", "N3 G2 X2 Y2 Z1 I.5 J.5 K.5 F200", "G3 X0 Y0 Z0 R3", "X1 Y1 R-2 F90",
+             "G02 X3 I1", "G03 Y3 J1", "Z3 K1", "G2 I1 J1 K1", "G3 R2", "G2 X9 Y9 Z9 R0",
+             "G2 X-1 Y-1 Z-1 I0 J0 K0 F0", "G3 X2 Y2 Z2 R1 F-5", "G1 X0 Y0 Z0", "G2 X0 Y0 Z0 R1", "G2 X5 Y5"]
+    text = "\n".join([setup] + lines)
+    other = "\n".join([setup] + [line.lower() for line in lines])
+
+    def read(t):
+        from controller.nc.interpreter import Interpreter
+
+        interp = Interpreter(LineSource("t.ngc", t.encode()), Dialect(dialect))
+        bs = list(interp.run())
+        return ([(b.loc[:3],) + b[1:] for b in bs], [(w.loc[:3], w.message, w.word.upper()) for w in interp.warnings],
+                [(e.loc[:3], e.message, e.word.upper()) for e in interp.errors])
+
+    fast, general = read(text), read(other)
+    assert fast == general
+    assert len(fast[0]) >= 7 and len(fast[2]) >= 4  # errors: R0, F0, F-5, full circle with R, ...
+
+
 # ---------------------------------------------------------------- dialects
 @pytest.mark.parametrize("name,text,dialect", [
     ("a.nc", "BSPLINE\nX1", Dialect.SINUMERIK),
