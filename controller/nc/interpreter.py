@@ -69,12 +69,13 @@ _G01 = {"0": "G0", "00": "G0", "0.": "G0", "0.0": "G0", "1": "G1", "01": "G1", "
 
 # The plainest lines, ``[N..] [G..] [X..] [Y..] [Z..] [F..]`` in this order, upper case: run()
 # takes them without a call (same numbers as _FAST_WORD finds; anything else goes the usual way).
-_NUM = r"([-+]?(?:\d+\.?\d*|\.\d+))[ \t]*"
-_CANON_LINE = re.compile(r"[ \t]*" + "".join(f"(?:{c}[ \t]*{_NUM})?" for c in "NGXYZF"))
+# (Possessive: a shorter number or a skipped word could never complete the match anyway.)
+_NUM = r"([-+]?+(?:\d++\.?+\d*+|\.\d++))[ \t]*+"
+_CANON_LINE = re.compile(r"[ \t]*+" + "".join(f"(?:{c}[ \t]*+{_NUM})?+" for c in "NGXYZF"))
 # ISO arcs the same way: ``[N..] [G2|G3] [X..] [Y..] [Z..] (I.. J.. K.. | R..) [F..]``.
-_ARC_LINE = re.compile(r"[ \t]*" + "".join(f"(?:{c}[ \t]*{_NUM})?" for c in "NGXYZ")
-                       + "(?:" + "".join(f"(?:{c}[ \t]*{_NUM})?" for c in "IJK") + f"|R[ \t]*{_NUM})"
-                       + f"(?:F[ \t]*{_NUM})?")
+_ARC_LINE = re.compile(r"[ \t]*+" + "".join(f"(?:{c}[ \t]*+{_NUM})?+" for c in "NGXYZ")
+                       + "(?:" + "".join(f"(?:{c}[ \t]*+{_NUM})?+" for c in "IJK") + f"|R[ \t]*+{_NUM})"
+                       + f"(?:F[ \t]*+{_NUM})?+")
 _G23 = {"2": "G2", "02": "G2", "2.": "G2", "2.0": "G2", "3": "G3", "03": "G3", "3.": "G3", "3.0": "G3"}
 _ARC_CW, _ARC_CCW = Motion.ARC_CW, Motion.ARC_CCW
 # A plain line: letter+number words only (the bulk of CAM output).

@@ -104,7 +104,7 @@ class LineSource:
                 if head.endswith(b"\n"):
                     lines.pop()  # the empty text after the last '\n'
                 if first + len(lines) > known:
-                    starts = list(accumulate((len(t) + 1 for t in lines[:-1]), initial=self._chunk_offset))
+                    starts = list(accumulate(map((1).__add__, map(len, lines[:-1])), initial=self._chunk_offset))
                     self._offsets.extend(starts[known - first :])
             else:
                 pieces = head.splitlines(keepends=True)
