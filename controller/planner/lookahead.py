@@ -57,8 +57,8 @@ def lookahead_cap(samples, a_path_mm_s2: np.ndarray, j_path_mm_s3: np.ndarray, n
     ends = samples.block_end_s_mm
     n_b = ends.size
     s = samples.s_mm
-    first_after = np.zeros(s.size, dtype=np.int64)  # block k owns (end of k-1, end of k]
-    np.add.at(first_after, samples.block_end_index[:-1] + 1, 1)
+    # block k owns (end of k-1, end of k]; bincount counts repeated indices like np.add.at
+    first_after = np.bincount(samples.block_end_index[:-1] + 1, minlength=s.size)
     block = np.minimum(np.cumsum(first_after), n_b - 1)
     horizon = block + n_blocks - 1
     capped = horizon < n_b - 1

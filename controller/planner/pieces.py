@@ -271,6 +271,22 @@ def _peak_distance(v0, v1, du, dd, a_up, a_down, j):
     return dist, slope
 
 
+def _peak_distance_k(v0, v1, du, dd, j, a_up, a_down, a_up2, a_down2, a_up_j, a_down_j, inv_up, inv_down):
+    """``_peak_distance`` with the terms that depend on the limits alone passed in (a_up²,
+    a_down², a_up/j, a_down/j, 1/a_up, 1/a_down): the same expressions, the same numbers."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        du_j, dd_j = du * j, dd * j
+        short_up, short_dn = du_j <= a_up2, dd_j <= a_down2
+        t_up = np.where(short_up, 2.0 * np.sqrt(du / j), du / a_up + a_up_j)
+        t_dn = np.where(short_dn, 2.0 * np.sqrt(dd / j), dd / a_down + a_down_j)
+        dt_up = np.where(short_up, 1.0 / np.sqrt(du_j), inv_up)
+        dt_dn = np.where(short_dn, 1.0 / np.sqrt(dd_j), inv_down)
+    up_mean, dn_mean = v0 + 0.5 * du, v1 + 0.5 * dd
+    dist = up_mean * t_up + dn_mean * t_dn
+    slope = 0.5 * (t_up + t_dn) + up_mean * dt_up + dn_mean * dt_dn
+    return dist, slope
+
+
 def _peak_changes(v0, v1, y):
     """(du, dd) for the peak max(v0, v1) + y²: exact y² on the faster end's side."""
     y2 = y * y
@@ -302,11 +318,15 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
     # the rows still iterating, compressed (no gathers per iteration): live indexes y_t
     live = np.arange(todo.size)
     yl, y_lo, y_hi = y_t.copy(), np.zeros_like(y_t), y_t.copy()
-    c_dist, c_w0, c_w1, c_au, c_ad, c_jj = dist, w0, w1, au, ad, jj
-    c_tol = 1e-13 * dist
+    # the per-row terms of _peak_changes/_peak_distance that do not depend on y, computed once
+    # (the same expressions, so the same numbers as evaluating them in every iteration)
+    c = [dist, w0, w1, jj, 1e-13 * dist, np.abs(w1 - w0), w1 > w0, au, ad, au * au, ad * ad, au / jj,
+         ad / jj, 1.0 / au, 1.0 / ad]
     for _ in range(iterations):
-        cu, cd = _peak_changes(c_w0, c_w1, yl)
-        f, fp = _peak_distance(c_w0, c_w1, cu, cd, c_au, c_ad, c_jj)
+        c_dist, c_w0, c_w1, c_jj, c_tol, gap, rising = c[:7]
+        y2 = yl * yl
+        cu, cd = np.where(rising, y2 + gap, y2), np.where(rising, y2, y2 + gap)
+        f, fp = _peak_distance_k(c_w0, c_w1, cu, cd, c_jj, *c[7:])
         f = f - c_dist
         below = f <= 0.0
         y_lo = np.where(below, yl, y_lo)
@@ -314,8 +334,7 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
         going = (np.abs(f) > c_tol) & (y_hi - y_lo > 1e-15 * y_hi)
         if not np.all(going):
             live, f, fp, yl, y_lo, y_hi = live[going], f[going], fp[going], yl[going], y_lo[going], y_hi[going]
-            c_dist, c_w0, c_w1, c_au, c_ad, c_jj, c_tol = (x[going] for x in (c_dist, c_w0, c_w1, c_au, c_ad,
-                                                                                c_jj, c_tol))
+            c = [x[going] for x in c]
         if live.size == 0:
             break
         with np.errstate(divide="ignore", invalid="ignore"):
