@@ -276,11 +276,19 @@ def _lines_near(line: np.ndarray, s_mm: np.ndarray, s_peak_mm: float, max_lines:
     """:func:`~controller.analysis._arrays.lines_near`, without its sort when the lines of the
     zone are non-decreasing (the usual case: then the distinct lines are where they change)."""
     step = np.diff(line)
-    if line.size and not (step < 0).any():
-        distinct = line[np.r_[True, step != 0]]
-        if distinct.size <= max_lines:
-            return tuple(int(x) for x in distinct)
-    return lines_near(line, s_mm, s_peak_mm, max_lines)
+    if not line.size or (step < 0).any():
+        return lines_near(line, s_mm, s_peak_mm, max_lines)
+    start = np.flatnonzero(np.r_[True, step != 0])  # one run per distinct line
+    distinct = line[start]
+    if distinct.size <= max_lines:
+        return tuple(int(x) for x in distinct)
+    # lines_near's stable sort by |s − s_peak| meets each line first at its run's nearest sample
+    # (the first of equal ones): rank the runs by that (distance, index)
+    dist = np.abs(np.asarray(s_mm) - s_peak_mm)
+    stop = np.r_[start[1:], line.size]
+    nearest = _argmin_runs(dist, start, stop)
+    rank = np.lexsort((nearest, dist[nearest]))[:max_lines]
+    return tuple(int(x) for x in np.sort(distinct[rank]))
 
 
 def slowdown(t_s: np.ndarray, s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndarray,
