@@ -656,10 +656,9 @@ class Interpreter:
             return self._with_m_codes(block, mcodes, block_number)
 
         has_axes = any(k in addr for k in ("X", "Y", "Z"))
-        for k in _EXTRA_AXES:
-            if k in addr:
-                self.warn(f"axis {k} is not simulated (3-axis model): its motion is ignored",
-                          addr[k].column, addr[k].text, key=f"axis {k}")
+        for k in sorted((k for k in _EXTRA_AXES if k in addr), key=lambda k: addr[k].column):  # line order
+            self.warn(f"axis {k} is not simulated (3-axis model): its motion is ignored",
+                      addr[k].column, addr[k].text, key=f"axis {k}")
         new_modal = replace(modal, **modal_changes) if modal_changes else modal
         block = None
         if motion in CYCLES and not reference_return:

@@ -474,3 +474,16 @@ def test_m98_subprogram_calls_with_repeats():
     xs = [b.end_mm[0] for b in blocks(text, "fanuc") if b.motion is Motion.RAPID]
     assert xs == [0, 1, 2, 3, 4, 5]
     assert "O99" in errors("M98 P99\nM30", "fanuc")[0].message
+
+
+def test_extra_axis_warnings_come_in_line_order_whatever_the_hash_seed():
+    import os
+    import subprocess
+    import sys
+
+    code = ("from controller.nc import read_program; p = read_program('t.mpf', text='G1 X1 C=5 A=3 B2 F100', "
+            "dialect='sinumerik'); print([w.message.split()[1] for w in p.warnings])")
+    for seed in ("1", "2", "3"):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                             env={**os.environ, "PYTHONHASHSEED": seed}).stdout
+        assert out.strip() == "['C', 'A', 'B']"
