@@ -399,12 +399,17 @@ def following_error(cmd_mm: np.ndarray, act_mm: np.ndarray, line: np.ndarray) ->
     diff = np.asarray(cmd_mm, dtype=float) - np.asarray(act_mm, dtype=float)
     if diff.ndim != 2 or diff.shape[1] != 3 or diff.shape[0] == 0:
         raise ValueError(f"following_error: need (N, 3) arrays with N > 0, got {diff.shape}")
-    absd = np.abs(diff)
-    i_max = np.argmax(absd, axis=0)
+    # per axis on 1-D columns (axis-0 reductions of (N, 3) are slow); the axis-0 mean adds the
+    # rows in order, which cumsum reproduces exactly
     line = np.asarray(line)
-    return FollowingError(tuple(float(x) for x in absd.max(axis=0)),
-                          tuple(float(x) for x in np.sqrt(np.mean(diff * diff, axis=0))),
-                          float(np.sqrt(np.max(np.einsum("ij,ij->i", diff, diff)))),
+    peak, rms, i_max = [], [], []
+    for x in np.ascontiguousarray(diff.T):
+        absd = np.abs(x)
+        i = int(np.argmax(absd))
+        peak.append(float(absd[i]))
+        i_max.append(i)
+        rms.append(float(np.sqrt(np.cumsum(x * x)[-1] / x.size)))
+    return FollowingError(tuple(peak), tuple(rms), float(np.sqrt(np.max(np.einsum("ij,ij->i", diff, diff)))),
                           tuple(int(line[i]) for i in i_max))
 
 
