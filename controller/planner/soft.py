@@ -103,33 +103,38 @@ def _union(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.flatnonzero(mark)
 
 
-def _piece_limits(vl: VelocityLimit, chain: np.ndarray, old_chain: np.ndarray | None = None, old=None):
+def _match(n: int, chain: np.ndarray, old_chain: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(same, src) per piece of ``chain``: True where the piece is a piece of ``old_chain`` (both
+    ends consecutive there), and its position in the old chain (0 where not)."""
+    where = np.full(n, -1, dtype=np.int64)  # sample -> its position in the old chain
+    where[old_chain] = np.arange(old_chain.size)
+    pos = where[chain]
+    same = (pos[:-1] >= 0) & (pos[1:] == pos[:-1] + 1)
+    return same, np.maximum(pos[:-1], 0)
+
+
+def _piece_limits(vl: VelocityLimit, chain: np.ndarray, match=None, old=None):
     """Per piece between chain points: distance, a, j (min over the piece), v_max (max).
 
-    Given the previous chain and its result ``old`` (d, a, j, vmax), the pieces already in the
-    previous chain (both ends consecutive there) are copied and only the new ones reduced.
+    Given ``match`` (``_match`` of the previous chain) and the previous result ``old``
+    (d, a, j, vmax), the pieces of the previous chain are copied and only the new ones reduced.
     """
     lo, hi = chain[:-1], chain[1:]
-    if old_chain is None or old_chain.size < 2:
+    if match is None:
         a = range_reduce(np.minimum, vl.a_path_mm_s2, lo, hi, np.inf)
         j = range_reduce(np.minimum, vl.j_path_mm_s3, lo, hi, np.inf)
         vmax = range_reduce(np.maximum, vl.v_mm_s, lo, hi, 0.0)
-    else:
-        where = np.full(vl.s_mm.size, -1, dtype=np.int64)  # sample -> its position in the old chain
-        where[old_chain] = np.arange(old_chain.size)
-        pos = where[chain]
-        same = (pos[:-1] >= 0) & (pos[1:] == pos[:-1] + 1)
-        src = np.maximum(pos[:-1], 0)
-        new = np.flatnonzero(~same)
-        _, a_old, j_old, vmax_old = old
-        a, j, vmax = np.take(a_old, src), np.take(j_old, src), np.take(vmax_old, src)
-        if new.size:
-            lo_n, hi_n = lo[new], hi[new]
-            a[new] = range_reduce(np.minimum, vl.a_path_mm_s2, lo_n, hi_n, np.inf)
-            j[new] = range_reduce(np.minimum, vl.j_path_mm_s3, lo_n, hi_n, np.inf)
-            vmax[new] = np.where(*_vmax_fill(vl, range_reduce(np.maximum, vl.v_mm_s, lo_n, hi_n, 0.0)))
+        vmax = np.where(*_vmax_fill(vl, vmax))
         return vl.s_mm[hi] - vl.s_mm[lo], a, j, vmax
-    vmax = np.where(*_vmax_fill(vl, vmax))
+    same, src = match
+    new = np.flatnonzero(~same)
+    _, a_old, j_old, vmax_old = old
+    a, j, vmax = np.take(a_old, src), np.take(j_old, src), np.take(vmax_old, src)
+    if new.size:
+        lo_n, hi_n = lo[new], hi[new]
+        a[new] = range_reduce(np.minimum, vl.a_path_mm_s2, lo_n, hi_n, np.inf)
+        j[new] = range_reduce(np.minimum, vl.j_path_mm_s3, lo_n, hi_n, np.inf)
+        vmax[new] = np.where(*_vmax_fill(vl, range_reduce(np.maximum, vl.v_mm_s, lo_n, hi_n, 0.0)))
     return vl.s_mm[hi] - vl.s_mm[lo], a, j, vmax
 
 
@@ -138,21 +143,51 @@ def _vmax_fill(vl: VelocityLimit, vmax: np.ndarray):
     return vmax > 0.0, vmax, max(float(np.max(vl.v_mm_s)), 1.0)
 
 
-def s_curve_passes(cap: np.ndarray, d: np.ndarray, a: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """Backward and forward passes over points with caps (m+1,) and pieces (m,) (rule 3)."""
+def s_curve_passes(cap: np.ndarray, d: np.ndarray, a: np.ndarray, j: np.ndarray, match=None,
+                   memo=None, out_memo: list | None = None) -> np.ndarray:
+    """Backward and forward passes over points with caps (m+1,) and pieces (m,) (rule 3).
+
+    The first sweep of each pass evaluates every piece; a piece of the previous round's chain
+    (``match``) whose input speed is the same as there reuses that round's result (``memo``, as
+    appended to ``out_memo``: per pass the first sweep's input speeds and reachable speeds).
+    The reachable speed is evaluated element by element, so this gives the same numbers.
+    """
     v = cap.astype(float).copy()
     dd = d * _D_MARGIN
-    for nxt, prev in ((1, 0), (0, 1)):  # backward: point k from k+1; forward: k+1 from k
-        pieces = np.arange(d.size)
+    m = d.size
+    for pass_no, (nxt, prev) in enumerate(((1, 0), (0, 1))):  # backward: point k from k+1; forward: k+1 from k
+        pieces = np.arange(m)
+        first = True
         while pieces.size:
             target = pieces + prev
-            reach = scurve_reachable_speed_mm_s(v[pieces + nxt], dd[pieces], a[pieces], j[pieces])
+            if first:
+                v_in = v[nxt:nxt + m].copy()
+                reach = _first_sweep(v_in, dd, a, j, match, None if memo is None else memo[pass_no])
+                if out_memo is not None:
+                    out_memo.append((v_in, reach))
+                first = False
+            else:
+                reach = scurve_reachable_speed_mm_s(v[pieces + nxt], dd[pieces], a[pieces], j[pieces])
             lower = reach < v[target]
             v[target[lower]] = reach[lower]
             moved = target[lower]
             pieces = moved - 1 if nxt == 1 else moved
             pieces = pieces[(pieces >= 0) & (pieces < d.size)]
     return v
+
+
+def _first_sweep(v_in, dd, a, j, match, memo) -> np.ndarray:
+    """Reachable speeds of every piece from ``v_in``, reused from ``memo`` where it applies."""
+    if memo is None or match is None:
+        return scurve_reachable_speed_mm_s(v_in, dd, a, j)
+    same, src = match
+    old_in, old_reach = memo
+    reuse = same & (np.take(old_in, src) == v_in)
+    reach = np.take(old_reach, src)
+    todo = np.flatnonzero(~reuse)
+    if todo.size:
+        reach[todo] = scurve_reachable_speed_mm_s(v_in[todo], dd[todo], a[todo], j[todo])
+    return reach
 
 
 def _gentle_steps(vl: VelocityLimit) -> np.ndarray:
@@ -224,17 +259,20 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     chain = initial_critical_points(vl.v_mm_s)
     lims = _piece_limits(vl, chain)
     d, a, j, _ = lims
-    v = s_curve_passes(vl.v_mm_s[chain], d, a, j)
+    memo: list = []
+    v = s_curve_passes(vl.v_mm_s[chain], d, a, j, out_memo=memo)
     keep = (v >= vl.v_mm_s[chain]) | (vl.v_mm_s[chain] <= 0.0)
     keep[[0, -1]] = True
     lims_chain, chain = chain, chain[keep]
     old_chain, old_v, prof = np.zeros(0, dtype=np.int64), np.zeros(0), PieceTable(0)
     try:
         for round_no in range(_ROUNDS_MAX):
-            lims = _piece_limits(vl, chain, lims_chain, lims)
+            match = _match(vl.s_mm.size, chain, lims_chain)  # pieces of the previous chain
+            lims = _piece_limits(vl, chain, match, lims)
             lims_chain = chain
             d, a, j, vmax = lims
-            v = s_curve_passes(vl.v_mm_s[chain], d, a, j)
+            old_memo, memo = memo, []
+            v = s_curve_passes(vl.v_mm_s[chain], d, a, j, match, old_memo, memo)
             new_prof, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof)
             top = solve_local(ruck, vl, budget, chain, new_prof, fresh, d, v, vmax, a, j)
             inserts = _violations(vl, chain, new_prof, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE, top=top)
