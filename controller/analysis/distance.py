@@ -648,9 +648,13 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
     count_sorted = count[order]
     pair_point, pair_block = [], []
     lo = 0
+    cap = min(budget, 4 * _CACHE_PAIRS)
     while lo < order.size:
-        sizes = np.arange(1, order.size - lo + 1) * count_sorted[lo:]
-        hi = lo + max(1, int(np.searchsorted(sizes, min(budget, 4 * _CACHE_PAIRS), side="right")))
+        # pairs of the first m points: m × count (non-decreasing), so at most cap // count[lo] + 1
+        # of them need looking at
+        m = min(order.size - lo, cap // int(count_sorted[lo]) + 1)
+        sizes = np.arange(1, m + 1) * count_sorted[lo:lo + m]
+        hi = lo + max(1, int(np.searchsorted(sizes, cap, side="right")))
         ids = order[lo:hi]
         block = b_first[ids, None] + np.arange(int(count_sorted[hi - 1]))
         candidate = block <= b_last[ids, None]
