@@ -40,17 +40,26 @@ class PieceTable:
 
     One (m, 38) buffer holds every row (t | j | p | v | a); ``t``, ``j`` (m, 7) and ``p``,
     ``v``, ``a`` (m, 8) are views into it, so copying rows between tables is one gather.
+    ``cols`` is the axis-major copy (38, m) of the whole buffer when ``_store`` wrote every
+    row (None otherwise; any other write clears it): the per-phase checks read it instead of
+    transposing the buffer again.
     """
 
     WIDTH = 38
 
     def __init__(self, m: int, buf: np.ndarray | None = None):
         self.buf = np.zeros((m, self.WIDTH)) if buf is None else buf
+        self.cols: np.ndarray | None = None
         b = self.buf
         self.t, self.j, self.p, self.v, self.a = b[:, 0:7], b[:, 7:14], b[:, 14:22], b[:, 22:30], b[:, 30:38]
 
     def take(self, other: "PieceTable", rows_new: np.ndarray, rows_old: np.ndarray) -> None:
+        self.cols = None
         self.buf[rows_new] = np.take(other.buf, rows_old, axis=0)
+
+    def axis_major(self) -> np.ndarray:
+        """The whole buffer as (38, m), contiguous per column."""
+        return self.cols if self.cols is not None else np.ascontiguousarray(self.buf.T)
 
     def rows(self, rows: np.ndarray) -> "PieceTable":
         """A copy of rows ``rows`` as a table of its own."""
@@ -96,6 +105,7 @@ class Ruckig1D:
             out_v.append(ph.v)
             out_a.append(ph.a)
         if rows.size:
+            prof.cols = None
             prof.t[rows], prof.j[rows], prof.p[rows] = out_t, out_j, out_p
             prof.v[rows], prof.a[rows] = out_v, out_a
 
@@ -133,8 +143,8 @@ def _sel(prof: PieceTable, rows) -> np.ndarray:
 def phase_top_speed(prof: PieceTable, rows: np.ndarray | None = None) -> np.ndarray:
     """Top speed of each phase (r, 7) of pieces ``rows`` (an acceleration zero inside counts);
     every row for ``rows = None``."""
-    b = np.ascontiguousarray(_sel(prof, rows).T)  # axis-major: contiguous (7, r) phase columns
-    return _top_speed(b[0:7], b[7:14], b[22:29], b[23:30], b[30:37]).T
+    b = prof.axis_major() if rows is None else np.ascontiguousarray(_sel(prof, rows).T)
+    return _top_speed(b[0:7], b[7:14], b[22:29], b[23:30], b[30:37]).T  # on contiguous (7, r) columns
 
 
 def _top_speed(t, j, v0, v1, a0):
@@ -149,7 +159,7 @@ def _phase_use(prof: PieceTable):
     |jerk|, live."""
     # axis-major copy: the (7, r) phase columns are contiguous (the results are their (r, 7)
     # transposes, the same numbers element by element)
-    b = np.ascontiguousarray(prof.buf.T)
+    b = prof.axis_major()
     t, j = b[0:7], b[7:14]
     a0, a1 = b[30:37], b[31:38]
     live = t > 0.0
@@ -197,11 +207,12 @@ def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray, t
     return (fit, np.max(v_top, axis=1)) if top else fit
 
 
-def solve_step(prof: PieceTable, rows: np.ndarray, d, v0, v1, a, j) -> None:
+def solve_step(prof: PieceTable, rows: np.ndarray, d, v0, v1, a, j) -> np.ndarray:
     """Closed form of a piece whose top speed is its faster end: S-curve change, then cruise.
 
     Rising: change from v0 to v1 at once, cruise at v1; falling: cruise at v0, change at the
     end (what ruckig returns when v_max = max(v0, v1)).  Vectorised over the pieces.
+    Returns the rows written, axis-major (38, r).
     """
     dv = v1 - v0
     sign = np.sign(dv)
@@ -216,12 +227,12 @@ def solve_step(prof: PieceTable, rows: np.ndarray, d, v0, v1, a, j) -> None:
     js = [sign * j, zero, -sign * j, zero]
     order = [np.where(rising, x, y) for x, y in zip(ts + [zero] * 3, [t_cruise] + ts[:3] + [zero] * 3)]
     jerks = [np.where(rising, x, y) for x, y in zip(js + [zero] * 3, [zero] + js[:3] + [zero] * 3)]
-    _store(prof, rows, v0, order, jerks)
+    return _store(prof, rows, v0, order, jerks)
 
 
-def _store(prof: PieceTable, rows: np.ndarray, v0: np.ndarray, t, jj) -> None:
+def _store(prof: PieceTable, rows: np.ndarray, v0: np.ndarray, t, jj) -> np.ndarray:
     """Integrate phases (durations t, jerks jj: 7 columns (r,) each) from (0, v0, 0) into
-    ``prof`` rows."""
+    ``prof`` rows; returns them axis-major (38, r)."""
     out = np.empty((PieceTable.WIDTH, v0.size))  # column-major while filling: contiguous writes
     p_k, v_k, a_k = 0.0, v0, 0.0
     out[14], out[22], out[30] = 0.0, v0, 0.0
@@ -235,8 +246,11 @@ def _store(prof: PieceTable, rows: np.ndarray, v0: np.ndarray, t, jj) -> None:
         v_k, a_k = v_n, a_n
     if _all_rows(prof, rows):  # a slice assignment is ~3x faster than a row scatter
         prof.buf[:] = out.T
+        prof.cols = out
     else:
+        prof.cols = None
         prof.buf[rows] = out.T
+    return out
 
 
 def _all_rows(prof: PieceTable, rows: np.ndarray) -> bool:
@@ -415,9 +429,9 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     top = np.maximum(v[rows], v[rows + 1])
     step = (vmax[rows] <= top) & (top > 0.0)
     st = rows[step]
-    solve_step(prof, st, d[st], v[st], v[st + 1], a[st], j[st])
+    b = solve_step(prof, st, d[st], v[st], v[st + 1], a[st], j[st])
     out_top = np.empty(rows.size)
-    out_top[step] = np.max(phase_top_speed(prof, st), axis=1)
+    out_top[step] = np.max(_top_speed(b[0:7], b[7:14], b[22:29], b[23:30], b[30:37]), axis=0)
     not_step = ~step
     rows = rows[not_step]
     if rows.size == 0:
@@ -463,8 +477,10 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
         fit, cand_top = _fits(budget, vl, chain, cand, rows[g], top=True)
         good = fit & (dur < best[g])
         best[g[good]] = dur[good]
+        loc.cols = None
         loc.buf[g[good]] = cand.buf[good]
         loc_top[g[good]] = cand_top[good]
+    prof.cols = None
     prof.buf[rows] = loc.buf
     out_top[not_step] = loc_top
     return out_top
@@ -523,7 +539,8 @@ def _cubic_time(p0, v0, a0, j, t_end, target, start=None):
 
 def _monotone(prof: PieceTable, rows: np.ndarray) -> np.ndarray:
     """Per piece: never reverses (v >= 0) and ends at its target distance."""
-    b = np.ascontiguousarray(_sel(prof, rows).T)  # axis-major: contiguous (7, r) phase columns
+    # axis-major: contiguous (7, r) phase columns
+    b = prof.axis_major() if rows is None else np.ascontiguousarray(_sel(prof, rows).T)
     t, j = b[0:7], b[7:14]
     v0, a0 = b[22:29], b[30:37]
     with np.errstate(divide="ignore", invalid="ignore"):
