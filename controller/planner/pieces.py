@@ -336,6 +336,9 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
     # (the same expressions, so the same numbers as evaluating them in every iteration)
     c = [dist, w0, w1, jj, 1e-13 * dist, np.abs(w1 - w0), w1 > w0, au, ad, au * au, ad * ad, au / jj,
          ad / jj, 1.0 / au, 1.0 / ad]
+    # rows that converged keep their y (``act`` False) and are compressed away only once a
+    # quarter of the arrays is done: the rows still going see the same arithmetic either way
+    act = None
     for _ in range(iterations):
         c_dist, c_w0, c_w1, c_jj, c_tol, gap, rising = c[:7]
         y2 = yl * yl
@@ -346,15 +349,22 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
         y_lo = np.where(below, yl, y_lo)
         y_hi = np.where(below, y_hi, yl)
         going = (np.abs(f) > c_tol) & (y_hi - y_lo > 1e-15 * y_hi)
-        if not np.all(going):
+        if act is not None:
+            going &= act
+        n_going = int(np.count_nonzero(going))
+        if n_going == 0:
+            break
+        if n_going < 0.75 * going.size:
             live, f, fp, yl, y_lo, y_hi = live[going], f[going], fp[going], yl[going], y_lo[going], y_hi[going]
             c = [x[going] for x in c]
-        if live.size == 0:
-            break
+            act = None
+        elif n_going < going.size:
+            act = going
         with np.errstate(divide="ignore", invalid="ignore"):
             step = yl - f / (2.0 * yl * fp)  # dD/dy = dD/dpeak · 2y
-        inside = (step > y_lo) & (step < y_hi)
-        yl = np.where(inside, step, 0.5 * (y_lo + y_hi))
+            inside = (step > y_lo) & (step < y_hi)
+            y_new = np.where(inside, step, 0.5 * (y_lo + y_hi))
+        yl = y_new if act is None else np.where(act, y_new, yl)
         y_t[live] = yl
     du, dd = np.array(du), np.array(dd)
     du[todo], dd[todo] = _peak_changes(w0, w1, y_t)
