@@ -525,25 +525,31 @@ def _cubic_time(p0, v0, a0, j, t_end, target, start=None):
     Safeguarded Newton from ``start`` (default: the middle); rows leave the iteration as they
     converge (|residual| <= 1e-13 of the distance scale).
     """
-    lo, hi = np.zeros_like(target), t_end.copy()
     span = np.maximum(np.abs(target) + np.abs(p0), 1.0)
     tau = 0.5 * t_end if start is None else np.clip(start, 0.0, t_end)
+    tau = np.array(tau, dtype=float)
+    # the rows still iterating, compressed (no gathers from the full arrays per iteration)
     live = np.arange(target.size)
+    c = [p0, v0, a0, j, target, 1e-13 * span, np.zeros_like(target), np.array(t_end, dtype=float)]
+    tl = tau.copy()
     for _ in range(60):
-        tl = tau[live]
-        p0l, v0l, a0l, jl = p0[live], v0[live], a0[live], j[live]
-        f = p0l + tl * (v0l + tl * (0.5 * a0l + jl * tl / 6.0)) - target[live]
-        going = np.abs(f) > 1e-13 * span[live]
+        p0l, v0l, a0l, jl, tg, tol, lo, hi = c
+        f = p0l + tl * (v0l + tl * (0.5 * a0l + jl * tl / 6.0)) - tg
+        going = np.abs(f) > tol
         if not np.any(going):
             break
-        live, tl, f = live[going], tl[going], f[going]
-        v0l, a0l, jl = v0l[going], a0l[going], jl[going]
-        lo[live] = np.where(f <= 0.0, tl, lo[live])
-        hi[live] = np.where(f >= 0.0, tl, hi[live])
+        if not np.all(going):
+            live, tl, f = live[going], tl[going], f[going]
+            c = [x[going] for x in c]
+            p0l, v0l, a0l, jl, tg, tol, lo, hi = c
+        lo = np.where(f <= 0.0, tl, lo)
+        hi = np.where(f >= 0.0, tl, hi)
+        c[6], c[7] = lo, hi
         fp = v0l + tl * (a0l + 0.5 * jl * tl)
         with np.errstate(divide="ignore", invalid="ignore"):
             step = tl - f / fp
-        tau[live] = np.where((step > lo[live]) & (step < hi[live]), step, 0.5 * (lo[live] + hi[live]))
+        tl = np.where((step > lo) & (step < hi), step, 0.5 * (lo + hi))
+        tau[live] = tl
     return tau
 
 
