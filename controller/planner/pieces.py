@@ -121,13 +121,25 @@ def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, piece
     samples with ``np.repeat(values, counts)``.
     """
     s = vl.s_mm
-    s_lo, s_hi = s[chain[pieces]][:, None], s[chain[pieces + 1]][:, None]
-    bounds = np.clip(s_lo + prof.p, s_lo, s_hi)  # phase k runs from bounds[:, k] to bounds[:, k + 1]
-    right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
-    # side="left" from side="right": one less where the bound is a sample (s strictly increases)
-    left = right - (s[np.maximum(right - 1, 0)] == bounds)
-    lo = np.maximum(right[:, :7] - 1, 0).ravel()
-    hi = np.maximum(np.minimum(left[:, 1:], s.size - 1).ravel(), lo)
+    c_lo = chain[pieces]
+    s_lo, s_hi = s[c_lo][:, None], s[chain[pieces + 1]][:, None]
+    p = prof.p
+    if np.all(p[:, 0] == 0.0):  # phase 0 starts at the chain point itself: no search for it
+        bounds = np.clip(s_lo + p[:, 1:], s_lo, s_hi)  # phase k runs to bounds[:, k]
+        right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
+        # side="left" from side="right": one less where the bound is a sample (s strictly increases)
+        left = right - (s[np.maximum(right - 1, 0)] == bounds)
+        lo = np.empty(right.shape, dtype=right.dtype)
+        lo[:, 0] = c_lo  # searchsorted(s, s[c], "right") - 1
+        lo[:, 1:] = np.maximum(right[:, :6] - 1, 0)
+        lo = lo.ravel()
+        hi = np.maximum(np.minimum(left, s.size - 1).ravel(), lo)
+    else:
+        bounds = np.clip(s_lo + p, s_lo, s_hi)  # phase k runs from bounds[:, k] to bounds[:, k + 1]
+        right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
+        left = right - (s[np.maximum(right - 1, 0)] == bounds)
+        lo = np.maximum(right[:, :7] - 1, 0).ravel()
+        hi = np.maximum(np.minimum(left[:, 1:], s.size - 1).ravel(), lo)
     counts = np.where(active.ravel(), hi - lo + 1, 0)
     ends = np.cumsum(counts)
     first = np.concatenate([[0], ends[:-1]])
