@@ -417,12 +417,14 @@ def solve_piece(ruck: Ruckig1D, prof: PieceTable, rows: np.ndarray, d, v0, v1, v
         return
     solve_peak(prof, rows, d, v0, v1, vmax, a_up, a_down, j)
     # rise and fall are monotone S-curves between speeds >= 0: the ends and durations decide
-    sel = slice(None) if _all_rows(prof, rows) else rows
-    t = prof.t[sel]
-    ok = np.abs(prof.p[sel, 7] - d) <= 1e-9 * np.maximum(d, 1.0)
-    ok &= np.abs(prof.v[sel, 7] - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
-    ok &= (np.minimum(np.minimum(np.minimum(t[:, 0], t[:, 1]), np.minimum(t[:, 2], t[:, 3])),
-                      np.minimum(np.minimum(t[:, 4], t[:, 5]), t[:, 6])) >= 0.0)
+    if prof.cols is not None and _all_rows(prof, rows):  # the axis-major block: contiguous columns
+        t, p_end, v_end = prof.cols[0:7], prof.cols[21], prof.cols[29]
+    else:
+        t, p_end, v_end = prof.t[rows].T, prof.p[rows, 7], prof.v[rows, 7]
+    ok = np.abs(p_end - d) <= 1e-9 * np.maximum(d, 1.0)
+    ok &= np.abs(v_end - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
+    ok &= (np.minimum(np.minimum(np.minimum(t[0], t[1]), np.minimum(t[2], t[3])),
+                      np.minimum(np.minimum(t[4], t[5]), t[6])) >= 0.0)
     ok &= np.minimum(v0, v1) >= 0.0
     bad = np.flatnonzero(~ok)
     if bad.size:

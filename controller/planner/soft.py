@@ -273,7 +273,8 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
             d, a, j, vmax = lims
             old_memo, memo = memo, []
             v = s_curve_passes(vl.v_mm_s[chain], d, a, j, match, old_memo, memo)
-            new_prof, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof)
+            # match compares with the previous round's chain (old_chain, once there is one)
+            new_prof, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof, match)
             top = solve_local(ruck, vl, budget, chain, new_prof, fresh, d, v, vmax, a, j)
             inserts = _violations(vl, chain, new_prof, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE, top=top)
             old_chain, old_v, prof = chain, v, new_prof
@@ -291,12 +292,20 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     return _flatten(vl, chain, prof)
 
 
-def _carry_over(n: int, chain, v, old_chain, old_v, old_prof: PieceTable) -> tuple[PieceTable, np.ndarray]:
+def _carry_over(n: int, chain, v, old_chain, old_v, old_prof: PieceTable, match=None) -> tuple[PieceTable, np.ndarray]:
     """The new round's table with the unchanged pieces copied from the previous round, and the
-    rows that need solving (their contents are placeholders: ``solve_local`` writes all of them)."""
+    rows that need solving (their contents are placeholders: ``solve_local`` writes all of them).
+
+    ``match``: ``_match(n, chain, old_chain)`` if already made."""
     m = chain.size - 1
     if old_chain.size < 2:
         return PieceTable(m), np.arange(m)
+    if match is not None:
+        same_piece, src = match
+        end = np.minimum(src + 1, old_v.size - 1)  # a piece of the old chain ends at src + 1
+        same = same_piece & (np.take(old_v, src) == v[:-1]) & (np.take(old_v, end) == v[1:])
+        src = np.minimum(src, old_prof.buf.shape[0] - 1)
+        return PieceTable(m, np.take(old_prof.buf, src, axis=0)), np.flatnonzero(~same)
     where = np.full(n, -1, dtype=np.int64)  # sample -> its position in the old chain
     where[old_chain] = np.arange(old_chain.size)
     pos = where[chain]
