@@ -40,26 +40,22 @@ class PieceTable:
 
     One (m, 38) buffer holds every row (t | j | p | v | a); ``t``, ``j`` (m, 7) and ``p``,
     ``v``, ``a`` (m, 8) are views into it, so copying rows between tables is one gather.
-    ``cols`` is the axis-major copy (38, m) of the whole buffer when ``_store`` wrote every
-    row (None otherwise; any other write clears it): the per-phase checks read it instead of
-    transposing the buffer again.
     """
 
     WIDTH = 38
 
     def __init__(self, m: int, buf: np.ndarray | None = None):
         self.buf = np.zeros((m, self.WIDTH)) if buf is None else buf
-        self.cols: np.ndarray | None = None
         b = self.buf
         self.t, self.j, self.p, self.v, self.a = b[:, 0:7], b[:, 7:14], b[:, 14:22], b[:, 22:30], b[:, 30:38]
 
     def take(self, other: "PieceTable", rows_new: np.ndarray, rows_old: np.ndarray) -> None:
-        self.cols = None
         self.buf[rows_new] = np.take(other.buf, rows_old, axis=0)
 
-    def axis_major(self) -> np.ndarray:
-        """The whole buffer as (38, m), contiguous per column."""
-        return self.cols if self.cols is not None else np.ascontiguousarray(self.buf.T)
+    def axis_major(self, cols: np.ndarray | None = None) -> np.ndarray:
+        """The whole buffer as (38, m), contiguous per column (``cols`` if given: the block
+        ``solve_piece`` returned for this table)."""
+        return cols if cols is not None else np.ascontiguousarray(self.buf.T)
 
     def rows(self, rows: np.ndarray) -> "PieceTable":
         """A copy of rows ``rows`` as a table of its own."""
@@ -105,7 +101,6 @@ class Ruckig1D:
             out_v.append(ph.v)
             out_a.append(ph.a)
         if rows.size:
-            prof.cols = None
             prof.t[rows], prof.j[rows], prof.p[rows] = out_t, out_j, out_p
             prof.v[rows], prof.a[rows] = out_v, out_a
 
@@ -166,12 +161,12 @@ def _top_speed(t, j, v0, v1, a0):
     return np.maximum(np.maximum(v0, v1), np.where(inside, v0 + 0.5 * a0 * tau, 0.0))
 
 
-def _phase_use(prof: PieceTable):
+def _phase_use(prof: PieceTable, cols: np.ndarray | None = None):
     """Per phase (r, 7) of every row: top speed, largest positive and negative acceleration,
     |jerk|, live."""
     # axis-major copy: the (7, r) phase columns are contiguous (the results are their (r, 7)
     # transposes, the same numbers element by element)
-    b = prof.axis_major()
+    b = prof.axis_major(cols)
     t, j = b[0:7], b[7:14]
     a0, a1 = b[30:37], b[31:38]
     live = t > 0.0
@@ -205,17 +200,18 @@ def _reduce_phases(vals: np.ndarray, first: np.ndarray, counts: np.ndarray, shap
     return out.reshape(shape)
 
 
-def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray, top: bool = False):
+def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray, top: bool = False,
+          cols: np.ndarray | None = None):
     """True per row of ``prof`` (the pieces ``pieces``) if every phase keeps the axes within
     limits at the speeds it really has (and, with ``top``, each row's top speed)."""
-    v_top, up, down, jerk, live = _phase_use(prof)
+    v_top, up, down, jerk, live = _phase_use(prof, cols)
     samples = _phase_samples(vl, chain, prof, pieces, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
     local = budget.at(samples[0])
     a_lim = _phase_budget(local, samples, v_top)
     j_lim = _phase_budget(local, samples, v_top, np.maximum(up, down))
     tol = 1.0 + 1e-9
     ok = ~live | ((up <= a_lim * tol) & (down <= a_lim * tol) & (jerk <= j_lim * tol))
-    fit = np.all(ok, axis=1) & _monotone(prof, None)
+    fit = np.all(ok, axis=1) & _monotone(prof, None, cols)
     return (fit, np.max(v_top, axis=1)) if top else fit
 
 
@@ -258,9 +254,7 @@ def _store(prof: PieceTable, rows: np.ndarray, v0: np.ndarray, t, jj) -> np.ndar
         v_k, a_k = v_n, a_n
     if _all_rows(prof, rows):  # a slice assignment is ~3x faster than a row scatter
         prof.buf[:] = out.T
-        prof.cols = out
     else:
-        prof.cols = None
         prof.buf[rows] = out.T
     return out
 
@@ -383,7 +377,7 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
     return du, dd
 
 
-def solve_peak(prof: PieceTable, rows: np.ndarray, d, v0, v1, vmax, a_up, a_down, j) -> None:
+def solve_peak(prof: PieceTable, rows: np.ndarray, d, v0, v1, vmax, a_up, a_down, j):
     """Closed form of the time-optimal piece (0, v0, 0) -> (d, v1, 0): rise to the highest peak
     speed that fits (at most vmax), cruise there for what is left, fall (vectorised).
 
@@ -392,10 +386,11 @@ def solve_peak(prof: PieceTable, rows: np.ndarray, d, v0, v1, vmax, a_up, a_down
     acceleration crossing zero at the peak; the rise and the fall are then independent S-curve
     changes, and their distance grows with the peak speed, so the peak is a 1-D root
     (``peak_changes``).  The phases are ruckig's seven: +j, hold, -j | cruise | -j, hold, +j.
+    Returns the rows written, axis-major (38, r) (None for no rows).
     """
     d = np.asarray(d, dtype=float)
     if d.size == 0:
-        return
+        return None
     v0 = np.broadcast_to(np.asarray(v0, dtype=float), d.shape)
     v1 = np.broadcast_to(np.asarray(v1, dtype=float), d.shape)
     du, dd = peak_changes(d, v0, v1, vmax, a_up, a_down, j)
@@ -407,28 +402,34 @@ def solve_peak(prof: PieceTable, rows: np.ndarray, d, v0, v1, vmax, a_up, a_down
         cruise = np.where(peak > 0.0, np.maximum(d - used, 0.0) / peak, 0.0)
     zero = np.zeros_like(d)
     jj = np.broadcast_to(np.asarray(j, dtype=float), d.shape)
-    _store(prof, rows, v0, [r_up, h_up, r_up, cruise, r_dn, h_dn, r_dn], [jj, zero, -jj, zero, -jj, zero, jj])
+    return _store(prof, rows, v0, [r_up, h_up, r_up, cruise, r_dn, h_dn, r_dn],
+                  [jj, zero, -jj, zero, -jj, zero, jj])
 
 
-def solve_piece(ruck: Ruckig1D, prof: PieceTable, rows: np.ndarray, d, v0, v1, vmax, a_up, a_down, j) -> None:
+def solve_piece(ruck: Ruckig1D, prof: PieceTable, rows: np.ndarray, d, v0, v1, vmax, a_up, a_down, j):
     """Time-optimal pieces (0, v0, 0) -> (d, v1, 0): closed form (``solve_peak``), ruckig for
-    any row the closed form does not end exactly (a safety net)."""
+    any row the closed form does not end exactly (a safety net).
+
+    Returns the whole table axis-major (38, m) when ``rows`` are all its rows and the closed
+    form solved every one (else None): ``_phase_use``/``_monotone`` read it instead of
+    transposing the table again.
+    """
     if rows.size == 0:
-        return
-    solve_peak(prof, rows, d, v0, v1, vmax, a_up, a_down, j)
+        return None
+    cols = solve_peak(prof, rows, d, v0, v1, vmax, a_up, a_down, j)
     # rise and fall are monotone S-curves between speeds >= 0: the ends and durations decide
-    if prof.cols is not None and _all_rows(prof, rows):  # the axis-major block: contiguous columns
-        t, p_end, v_end = prof.cols[0:7], prof.cols[21], prof.cols[29]
-    else:
-        t, p_end, v_end = prof.t[rows].T, prof.p[rows, 7], prof.v[rows, 7]
-    ok = np.abs(p_end - d) <= 1e-9 * np.maximum(d, 1.0)
-    ok &= np.abs(v_end - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
-    ok &= (np.minimum(np.minimum(np.minimum(t[0], t[1]), np.minimum(t[2], t[3])),
-                      np.minimum(np.minimum(t[4], t[5]), t[6])) >= 0.0)
+    sel = slice(None) if _all_rows(prof, rows) else rows
+    t = prof.t[sel]  # the buffer itself is checked (whatever wrote it)
+    ok = np.abs(prof.p[sel, 7] - d) <= 1e-9 * np.maximum(d, 1.0)
+    ok &= np.abs(prof.v[sel, 7] - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
+    ok &= (np.minimum(np.minimum(np.minimum(t[:, 0], t[:, 1]), np.minimum(t[:, 2], t[:, 3])),
+                      np.minimum(np.minimum(t[:, 4], t[:, 5]), t[:, 6])) >= 0.0)
     ok &= np.minimum(v0, v1) >= 0.0
     bad = np.flatnonzero(~ok)
     if bad.size:
         ruck.solve(prof, rows[bad], *(np.broadcast_to(x, d.shape)[bad] for x in (d, v0, v1, vmax, a_up, a_down, j)))
+        return None
+    return cols if isinstance(sel, slice) else None
 
 
 _ACCEL_STEPS = (0.0, 0.5, 1.0)  # candidate accelerations between the piece-wide and local budget
@@ -465,8 +466,8 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     a0, j0 = a[rows], j[rows]
     loc = PieceTable(rows.size)
     every = np.arange(rows.size)
-    solve_piece(ruck, loc, every, d_r, v0_r, v1_r, vmax_r, a0, a0, j0)
-    v_top, up, down, jerk, live = _phase_use(loc)
+    loc_cols = solve_piece(ruck, loc, every, d_r, v0_r, v1_r, vmax_r, a0, a0, j0)
+    v_top, up, down, jerk, live = _phase_use(loc, loc_cols)
     samples = _phase_samples(vl, chain, loc, rows, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
     local = budget.at(samples[0])
     a_lim = _phase_budget(local, samples, v_top)
@@ -496,15 +497,14 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
         if g.size == 0:
             continue
         cand = PieceTable(g.size)
-        solve_piece(ruck, cand, np.arange(g.size), d_r[g], v0_r[g], v1_r[g], vmax_r[g], cu[g], cd[g], cj[g])
+        cand_cols = solve_piece(ruck, cand, np.arange(g.size), d_r[g], v0_r[g], v1_r[g], vmax_r[g], cu[g], cd[g],
+                                cj[g])
         dur = cand.t.sum(axis=1)
-        fit, cand_top = _fits(budget, vl, chain, cand, rows[g], top=True)
+        fit, cand_top = _fits(budget, vl, chain, cand, rows[g], top=True, cols=cand_cols)
         good = fit & (dur < best[g])
         best[g[good]] = dur[good]
-        loc.cols = None
         loc.buf[g[good]] = cand.buf[good]
         loc_top[g[good]] = cand_top[good]
-    prof.cols = None
     prof.buf[rows] = loc.buf
     out_top[not_step] = loc_top
     return out_top
@@ -567,10 +567,10 @@ def _cubic_time(p0, v0, a0, j, t_end, target, start=None):
     return tau
 
 
-def _monotone(prof: PieceTable, rows: np.ndarray) -> np.ndarray:
+def _monotone(prof: PieceTable, rows: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
     """Per piece: never reverses (v >= 0) and ends at its target distance."""
     # axis-major: contiguous (7, r) phase columns
-    b = prof.axis_major() if rows is None else np.ascontiguousarray(_sel(prof, rows).T)
+    b = prof.axis_major(cols) if rows is None else np.ascontiguousarray(_sel(prof, rows).T)
     t, j = b[0:7], b[7:14]
     v0, a0 = b[22:29], b[30:37]
     with np.errstate(divide="ignore", invalid="ignore"):
