@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller.interpolator import ROW_FIELDS, SetpointStream, Trajectory, concatenate
+from controller.interpolator import ROW_FIELDS, SetpointStream, Trajectory
 from controller.violations import LimitChecker, LimitViolation
 from machine_models.drives import AxisResponse, DriveStream
 
@@ -88,9 +88,36 @@ def contour_error_first_order(velocity_mm_s: np.ndarray, error_mm: np.ndarray) -
     return np.sqrt(np.maximum(total2 - along2, 0.0))
 
 
-def _rows(rows: Trajectory, which: slice) -> Trajectory:
-    """A copy of some rows of a Trajectory."""
-    return Trajectory(rows.cycle_s, *(getattr(rows, k)[which].copy() for k in ROW_FIELDS))
+class _Kept:
+    """Rows 0, k, 2k, … and the last one of the stream, filled chunk by chunk into arrays
+    allocated once (no per-chunk copies, no concatenation)."""
+
+    def __init__(self, n: int, stride: int, cycle_s: float) -> None:
+        self.n, self.stride, self.cycle_s = n, stride, cycle_s
+        self.size = -(-n // stride) + (1 if (n - 1) % stride else 0)
+        self.fields = {k: np.empty(self.size, dtype=np.int64 if k == "line" else float) for k in ROW_FIELDS[:-1]}
+        self.fields["pos_mm"] = np.empty((self.size, 3))
+        self.error_mm = np.empty((self.size, 3))
+        self.contour_mm = np.empty(self.size)
+        self.filled = 0
+
+    def add(self, start: int, rows: Trajectory, error: np.ndarray, contour: np.ndarray) -> None:
+        n_rows = rows.t_s.size
+        picks = [slice((-start) % self.stride, None, self.stride)]
+        if start + n_rows == self.n and (self.n - 1) % self.stride:
+            picks.append(slice(n_rows - 1, None))  # the last row (at rest at the end)
+        for pick in picks:
+            count = len(range(*pick.indices(n_rows)))
+            out = slice(self.filled, self.filled + count)
+            for k, arr in self.fields.items():
+                arr[out] = getattr(rows, k)[pick]
+            self.error_mm[out] = error[pick]
+            self.contour_mm[out] = contour[pick]
+            self.filled += count
+
+    def trajectory(self) -> Trajectory:
+        assert self.filled == self.size
+        return Trajectory(self.cycle_s, *(self.fields[k] for k in ROW_FIELDS))
 
 
 def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecker,
@@ -116,7 +143,7 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
     """
     n = stream.n_rows
     stride = max(1, -(-n // keep_rows))
-    kept_traj, kept_err, kept_contour = [], [], []
+    kept = _Kept(n, stride, stream.cycle_s)
     sum_sq, max_contour = 0.0, 0.0
     max_err = np.zeros(3)
     moving = below50 = below90 = 0
@@ -143,29 +170,16 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
         below90 += int(np.count_nonzero(move & (feed < 0.9 * prog)))
         if on_chunk is not None:
             on_chunk(rows, rows.pos_mm - error)
-        if stride == 1:
-            kept_traj.append(rows)
-            kept_err.append(error.copy())
-            kept_contour.append(contour)
-        else:  # rows start, start + stride, … of the whole stream (copies: the chunk is freed)
-            first = (-chunk.start) % stride
-            kept_traj.append(_rows(rows, slice(first, None, stride)))
-            kept_err.append(error[first::stride].copy())
-            kept_contour.append(contour[first::stride].copy())
-            if chunk.start + rows.t_s.size == n and (rows.t_s.size - 1 - first) % stride:
-                end = slice(rows.t_s.size - 1, None)  # the last row (at rest at the end) is kept
-                kept_traj.append(_rows(rows, end))
-                kept_err.append(error[end].copy())
-                kept_contour.append(contour[end].copy())
+        kept.add(chunk.start, rows, error, contour)
         last = rows
-    traj = concatenate(kept_traj)
-    error = np.concatenate(kept_err)
-    cmd = traj.pos_mm
-    actual = cmd - error
+    traj = kept.trajectory()
+    actual = traj.pos_mm - kept.error_mm
+    for arr in (actual, kept.error_mm, kept.contour_mm):
+        arr.setflags(write=False)
     n_moving = max(moving, 1)
     return CycleRun(
         n_rows=n, cycle_time_s=float(last.t_s[-1]), stride=stride, trajectory=traj,
-        response=AxisResponse(actual, error), contour_first_order_mm=np.concatenate(kept_contour),
+        response=AxisResponse(actual, kept.error_mm), contour_first_order_mm=kept.contour_mm,
         max_contour_mm=max_contour, rms_contour_mm=float(np.sqrt(sum_sq / n)), max_following_per_axis_mm=max_err,
         time_share_below_50pct=below50 / n_moving, time_share_below_90pct=below90 / n_moving,
         violations=checker.result(),

@@ -471,10 +471,10 @@ def slowest_zones(plan: FeedPlan, samples: PathSamples, count: int = 5) -> list[
             k = a + int(np.argmin(ratio[a:b]))
             # a stop at the program end or an exact stop is expected: skip the mere end ramps
             reason = LimitReason(int(vl.reason[k])).name
-            lines = sorted(set(int(v) for v in samples.line[a:b]))
+            zone_lines = samples.line[a:b]
             zones.append({"s_start_mm": float(s[a]), "s_end_mm": float(s[b - 1]), "min_feed_ratio": float(ratio[k]),
                           "binding_limit": reason.lower(), "axis": "xyz"[int(vl.axis[k])] if vl.axis[k] >= 0 else "",
-                          "lines": [lines[0], lines[-1]] if lines else [],
+                          "lines": [int(zone_lines.min()), int(zone_lines.max())],
                           "duration_s": float(np.interp(s[b - 1], ss, t) - np.interp(s[a], ss, t))})
     zones.sort(key=lambda z: -z["duration_s"])
     return zones[:count]
