@@ -325,17 +325,14 @@ def cam_points(program: NcProgram, path: Path) -> tuple[np.ndarray, np.ndarray]:
     """
     from controller.nc import Motion
 
-    keep_blocks, arc_blocks = [], []
-    for i, b in enumerate(program.blocks):
-        if b.motion in (Motion.DWELL, Motion.STOP) or (b.spline is not None and not b.spline.has_point):
-            continue
-        keep_blocks.append(i)
-        if b.motion in (Motion.ARC_CW, Motion.ARC_CCW):
-            arc_blocks.append(i)
+    skip, arc = (Motion.DWELL, Motion.STOP), (Motion.ARC_CW, Motion.ARC_CCW)
+    # per block: 0 skipped (no programmed point), 1 end point, 2 arc; its end point and line
+    kind = np.fromiter((0 if b.motion in skip or (b.spline is not None and not b.spline.has_point)
+                        else 2 if b.motion in arc else 1 for b in program.blocks), np.int8, len(program.blocks))
     step = reference_step_mm(path.length_mm)
     # every kept block gives its end point; an arc gives points every `step` along it before that
-    blocks = np.asarray(keep_blocks, dtype=np.int64)
-    is_arc = np.isin(blocks, np.asarray(arc_blocks, dtype=np.int64))
+    blocks = np.flatnonzero(kind)
+    is_arc = kind[blocks] == 2
     s0 = np.asarray(path.block_s_mm, dtype=float)[blocks]
     s1 = np.asarray(path.block_end_s_mm, dtype=float)[blocks]
     count = np.where(is_arc, np.maximum(2, np.ceil((s1 - s0) / step).astype(np.int64) + 1) - 1, 1)
@@ -343,12 +340,13 @@ def cam_points(program: NcProgram, path: Path) -> tuple[np.ndarray, np.ndarray]:
     k = np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count) + 1  # 1 … count per block
     frac = k / np.repeat(count, count)
     on_arc = is_arc[owner]
-    ends = np.array([program.blocks[i].end_mm for i in keep_blocks], dtype=float).reshape(-1, 3)
+    all_blocks = program.blocks
+    ends = np.array([all_blocks[i].end_mm for i in blocks.tolist()], dtype=float).reshape(-1, 3)
     pts = ends[owner].copy()
     if on_arc.any():
         s = s0[owner[on_arc]] + frac[on_arc] * (s1 - s0)[owner[on_arc]]
         pts[on_arc] = path.evaluate(np.clip(s, 0.0, path.length_mm), 0)[0]
-    line_of = np.array([program.blocks[i].line for i in keep_blocks], dtype=np.int64)
+    line_of = np.array([all_blocks[i].line for i in blocks.tolist()], dtype=np.int64)
     pts = np.vstack([np.asarray(path.start_mm, dtype=float)[None, :], pts])
     lines = np.concatenate([[path.blocks[0].line if path.blocks else 0], line_of[owner]])
     keep = np.r_[True, np.any(np.abs(np.diff(pts, axis=0)) > 1e-12, axis=1)]
