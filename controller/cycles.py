@@ -1,8 +1,8 @@
 """The per-IPO-cycle stages of one run, chunk by chunk: bounded memory for any program length.
 
-    for chunk in SetpointStream(plan, r, T_ipo, dwells):       controller/interpolator.py
-        error  = drives.following_error(chunk.pos, ffw mask)    machine_models/drives.py (DriveStream)
-        checks.update(chunk)                                     controller/violations.py (LimitChecker)
+    for chunk in SetpointStream(plan, r, T_ipo, dwells).chunks(n):  controller/interpolator.py
+        error  = drives.following_error_t(chunk positions, ffw mask)  machine_models/drives.py (DriveStream)
+        checks.update(chunk, its derivatives)                         controller/violations.py (LimitChecker)
         running measures (contour, following error, feed shares) here
         keep every k-th row for the analysis and the figures; hand every row to ``on_chunk``
 

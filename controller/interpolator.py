@@ -166,14 +166,10 @@ class SetpointChunk:
     before_mm: np.ndarray
     next_s_mm: float = float("nan")
 
-    def derivative(self, order: int) -> np.ndarray:
-        """Backward difference of ``order`` (1..3) of the chunk's set-points, (n, 3) mm/s^order."""
-        x = np.concatenate([self.before_mm[3 - order:], self.rows.pos_mm])
-        return np.diff(x, n=order, axis=0) / self.rows.cycle_s**order
-
     def derivatives_t(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Velocity, acceleration and jerk of :meth:`derivative` from one pass, axis-major:
-        each (3, n) (contiguous rows: numpy's loops run along them, several times faster)."""
+        """Velocity, acceleration and jerk of the chunk's set-points (backward differences over
+        T, as :meth:`Trajectory.derivative`), axis-major: each (3, n) in mm/s, mm/s², mm/s³
+        (contiguous rows: numpy's loops run along them, several times faster)."""
         t = self.rows.cycle_s
         x = np.empty((3, self.rows.pos_mm.shape[0] + 3))
         x[:, :3] = self.before_mm.T
