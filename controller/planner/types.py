@@ -8,6 +8,7 @@ are converted to float/int numpy arrays at construction and made read-only.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -205,7 +206,8 @@ class PlannerLimits:
     transition_jerk_mm_s3 : tuple of 3 float, optional
         Axis jerk allowed at curvature jumps (MD32432 PATH_TRANS_JERK_LIM): the centripetal
         acceleration v²·K_i steps there within one IPO cycle, so the speed is capped to
-        v²·|ΔK_i| <= J_i·T_ipo.  None: no cap (the jump's jerk is not limited).
+        v²·|ΔK_i| <= J_i·T_ipo.  None: no cap (the jump's jerk is not limited); inf on one axis:
+        no cap from that axis (a machine file that sets the key on some axes only).
     accel_split : str
         How c splits the axis budget when c > 0.  "fixed" (default, the controller's rule): the
         path terms always get (1 - c)·a_i and (1 - c)·j_i.  "adaptive": the curvature terms may
@@ -244,7 +246,7 @@ class PlannerLimits:
         object.__setattr__(self, "lookahead_blocks", int(self.lookahead_blocks))
         if self.transition_jerk_mm_s3 is not None:
             values = tuple(float(x) for x in self.transition_jerk_mm_s3)
-            if len(values) != N_AXES or not all(np.isfinite(x) and x > 0.0 for x in values):
+            if len(values) != N_AXES or not all(x > 0.0 for x in values):  # inf: no cap on that axis
                 raise MachineConfigError(f"PlannerLimits.transition_jerk_mm_s3 must be 3 positive values, got {values}")
             object.__setattr__(self, "transition_jerk_mm_s3", values)
         if self.accel_split not in ("fixed", "adaptive"):
@@ -267,8 +269,9 @@ class PlannerLimits:
             chord_tolerance_mm=ctl.chord_tolerance_mm,
             lookahead_blocks=ctl.lookahead_blocks,
             accel_split=getattr(ctl, "accel_split", "fixed"),
-            transition_jerk_mm_s3=(tuple(ax.transition_jerk_mm_s3 for ax in axes)
-                                   if all(getattr(ax, "transition_jerk_mm_s3", None) for ax in axes) else None),
+            transition_jerk_mm_s3=(None if all(getattr(ax, "transition_jerk_mm_s3", None) is None for ax in axes)
+                                   else tuple(math.inf if getattr(ax, "transition_jerk_mm_s3", None) is None
+                                              else ax.transition_jerk_mm_s3 for ax in axes)),
         )
 
     @property

@@ -47,3 +47,16 @@ def test_a_larger_transition_jerk_lets_the_jump_pass_faster():
     assert loose.plan.limit.why(20.0)[0] is not LimitReason.TRANSITION_JERK
     assert tight.metrics["cycle_time_s"] > loose.metrics["cycle_time_s"]
     assert tight.metrics["limit_violations"] == loose.metrics["limit_violations"] == 0
+
+
+def test_an_axis_without_a_transition_jerk_gives_no_cap_from_that_axis():
+    import dataclasses
+
+    from machine_models import load_machine
+
+    mach = load_machine("kx10")
+    no_y = dataclasses.replace(mach, axes=dataclasses.replace(
+        mach.axes, y=dataclasses.replace(mach.axes.y, transition_jerk_mm_s3=None)))
+    r = simulate(read_program("t.mpf", text=PROGRAM, dialect="sinumerik"), no_y)
+    assert r.plan.limit.why(20.0)[0] is not LimitReason.TRANSITION_JERK  # the step is on y only
+    assert r.metrics["limit_violations"] == 0
