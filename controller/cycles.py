@@ -24,8 +24,10 @@ from machine_models.drives import AxisResponse, DriveStream
 
 #: Rows per chunk of the cycle loop.
 CHUNK_ROWS = 1 << 16
-#: At most this many rows are kept for the analysis and the figures (every k-th beyond).
-KEEP_ROWS = 1_000_000
+#: At most this many rows are kept for the analysis and the figures (every k-th beyond); the
+#: same budget as the exact error measures (``simulate.MAX_EXACT_SAMPLES``), which then use
+#: the kept rows as they are.
+KEEP_ROWS = 500_000
 
 ChunkHook = Callable[[Trajectory, np.ndarray], None]
 

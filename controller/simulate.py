@@ -281,13 +281,13 @@ def simulate(
     traj, response = cycles.trajectory, cycles.response
     analysis = analyse(prog, path, samples, plan, traj, response, dwell_s, cam, cycles.stride)
     metrics.update(flat_measures(analysis))
-    if analysis.contour is not None and cycles.stride == 1 and traj.t_s.size <= MAX_EXACT_SAMPLES:
+    if analysis.contour is not None and cycles.stride == 1 and traj.t_s.size <= MAX_EXACT_SAMPLES + 1:
         # every sample was measured exactly: the exact distance is the contour error
         metrics["contour_error_method"] = "exact distance to the commanded path, every IPO sample"
         metrics["max_contour_error_mm"] = metrics["max_exact_contour_error_mm"]
         metrics["rms_contour_error_mm"] = metrics["rms_exact_contour_error_mm"]
     else:
-        every = cycles.stride * int(np.ceil(traj.t_s.size / MAX_EXACT_SAMPLES))
+        every = cycles.stride * max(1, int(np.ceil((traj.t_s.size - 1) / MAX_EXACT_SAMPLES)))
         metrics["contour_error_method"] = (f"first order (normal to the commanded velocity), every IPO sample; "
                                            f"exact on every {every}th")
     metrics["analysis"] = analysis_summary(analysis)
@@ -303,7 +303,7 @@ def _position_at(path: Path):
 
 #: Exact distances (Er, contour, total) use at most this many IPO samples (evenly strided) on long
 #: runs; the first-order contour error is computed on every sample.
-MAX_EXACT_SAMPLES = 500_000
+MAX_EXACT_SAMPLES = 500_000  # = controller.cycles.KEEP_ROWS: long runs keep exactly these rows
 #: Path sample step for the exact distance references, mm (finer than any CAM chord; distances
 #: are refined on the exact path between samples, so a coarser step costs no accuracy).
 REFERENCE_STEP_MM = 0.05
@@ -362,7 +362,7 @@ def analyse(prog, path, samples, plan, traj, response, dwell_s, cam=None, stride
     from controller.analysis import Curve, RunArrays, measure_run
 
     n = traj.t_s.size
-    step = max(1, int(np.ceil(n / MAX_EXACT_SAMPLES)))
+    step = max(1, int(np.ceil((n - 1) / MAX_EXACT_SAMPLES)))  # (+ the last row: decimated runs keep it)
     idx = np.arange(0, n, step)
     if idx[-1] != n - 1:
         idx = np.append(idx, n - 1)
