@@ -17,6 +17,7 @@ from scipy.interpolate import Akima1DInterpolator, BSpline, CubicSpline
 from controller.nc.blocks import SplineBoundary, SplineKind
 from controller.path import PathSettings, build_path
 from controller.path.synthetic import BlockMaker
+from tests.unit.test_path_splines import _de_boor  # the independent rational de Boor reference
 
 TOL_MM = 1e-9
 # the reference quadrature may warn about roundoff near cusps; its result is still checked
@@ -121,19 +122,6 @@ def test_aspline_equals_scipy_akima(pts):
     u = np.concatenate([[0], np.cumsum(np.linalg.norm(np.diff(ctrl, axis=0), axis=1))])
     axes = [Akima1DInterpolator(u, ctrl[:, i]) for i in range(3)]
     _check(path, lambda x, nu=0: np.stack([a(x, nu) for a in axes], axis=1))
-
-
-def _de_boor(knots, ctrl, weights, degree, u):
-    """Rational de Boor evaluation at one parameter (independent of scipy and vcnc)."""
-    k = min(max(np.searchsorted(knots, u, side="right") - 1, degree), len(ctrl) - 1)
-    d = [np.append(ctrl[j] * weights[j], weights[j]) for j in range(k - degree, k + 1)]
-    for r in range(1, degree + 1):
-        for j in range(degree, r - 1, -1):
-            i = j + k - degree
-            den = knots[i + degree + 1 - r] - knots[i]
-            alpha = 0.0 if den == 0 else (u - knots[i]) / den
-            d[j] = (1 - alpha) * d[j - 1] + alpha * d[j]
-    return d[degree][:3] / d[degree][3]
 
 
 @given(control_points(min_points=4), st.integers(2, 4), st.lists(st.floats(0.2, 3.0), min_size=11, max_size=11),
