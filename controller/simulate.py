@@ -92,12 +92,9 @@ def _as_machine(machine: str | FilePath | MachineModel, overrides: Sequence[str]
     return load_machine(machine, overrides)
 
 
-def path_samples(path: Path, machine: MachineModel,
-                 step_mm: float = DEFAULT_STEP_MM) -> tuple[PathSamples, np.ndarray]:
-    """The planner's view of the path: a grid of s with r, T, K, Q, feed and the joint facts.
-
-    Returns the samples and the s (mm) of the curvature jumps at tangent joints (for the
-    limit checks, see :mod:`controller.violations`).
+def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STEP_MM) -> PathSamples:
+    """The planner's view of the path: a grid of s with r, T, K, Q, feed and the joint facts
+    (knees, stops, and the curvature jumps at tangent joints in ``jump_s_mm``/``jump_dk``).
 
     At a joint the curvature of the larger side is used (the speed there must suit both);
     rapid blocks carry the machine's rapid rate; every feed is multiplied by the machine's
@@ -153,7 +150,7 @@ def path_samples(path: Path, machine: MachineModel,
         knee_dir_in=np.asarray(knee_in, float).reshape(-1, 3), knee_dir_out=np.asarray(knee_out, float).reshape(-1, 3),
         knee_line=np.asarray(knee_line, np.int64), position_mm=pos, jump_s_mm=jumps, jump_dk=jump_dk,
     )
-    return samples, np.asarray(jumps, float)
+    return samples
 
 
 def _planner_grid(path: Path, s: np.ndarray, machine: MachineModel) -> np.ndarray:
@@ -255,7 +252,7 @@ def simulate(
         raise CncError(f"{prog.file}: the program has no motion to simulate")
     say("building the path")
     path = build_path(prog.blocks, PathSettings.from_machine(mach))
-    samples, jumps = path_samples(path, mach, step_mm)
+    samples = path_samples(path, mach, step_mm)
     limits = PlannerLimits.from_machine(mach)
     profile = _profile(prog)
     say("planning the feed")
@@ -266,7 +263,7 @@ def simulate(
     drives, ffw = _drive_stream(prog, path, mach, cycle_s)
     axes = mach.axes.as_arrays()
     checker = LimitChecker(axes["max_velocity_mm_s"], axes["max_accel_mm_s2"], axes["max_jerk_mm_s3"],
-                           limits.max_accel_ovl_factor, samples.knee_s_mm, jumps,
+                           limits.max_accel_ovl_factor, samples.knee_s_mm, samples.jump_s_mm,
                            judge_jerk=profile is Profile.SOFT, transition_jerk=limits.transition_jerk_mm_s3)
     cycles = run_cycles(stream, drives, checker, _interp_sorted(samples.s_mm, samples.feed_mm_s), ffw, on_chunk)
     dwell_s = stream.dwell_total_s

@@ -48,7 +48,7 @@ def build_inputs(name: str):
     m = load_machine("kx10", ["controller.ipo_cycle_s=0.001"])
     prog = read_program(PROGRAMS[name], start_mm=tuple(m.start_mm))
     path = build_path(prog.blocks, PathSettings.from_machine(m))
-    samples, _ = path_samples(path, m)
+    samples = path_samples(path, m)
     return samples, PlannerLimits.from_machine(m), _profile(prog)
 
 

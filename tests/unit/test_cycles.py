@@ -73,7 +73,7 @@ def _plan_and_path():
     mach = load_machine("kx10")
     prog = read_program("t.mpf", text=PROGRAM, dialect="sinumerik")
     path = build_path(prog.blocks, PathSettings.from_machine(mach))
-    samples, _ = path_samples(path, mach)
+    samples = path_samples(path, mach)
     return mach, path, samples, plan_feed(samples, PlannerLimits.from_machine(mach))
 
 

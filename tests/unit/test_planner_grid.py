@@ -111,11 +111,11 @@ def test_compensated_bspline_keeps_axis_jerk_at_c07(name):
 
     machine = load_machine("kx10", ["controller.curv_effect_on_path_accel=0.7"])
     path = build_path(read_program(DATA / name).blocks, PathSettings.from_machine(machine))
-    samples, jumps = path_samples(_RefinedPath(path, machine), machine)
+    samples = path_samples(_RefinedPath(path, machine), machine)
     limits = PlannerLimits.from_machine(machine)
     plan = plan_feed(samples, limits)
     traj = interpolate(plan, lambda s: path.evaluate(s, 0)[0], limits.ipo_cycle_s)
     axes = machine.axes.as_arrays()
     violations = check_limits(traj, axes["max_velocity_mm_s"], axes["max_accel_mm_s2"], axes["max_jerk_mm_s3"],
-                              limits.max_accel_ovl_factor, samples.knee_s_mm, jumps)
+                              limits.max_accel_ovl_factor, samples.knee_s_mm, samples.jump_s_mm)
     assert violations == ()

@@ -26,7 +26,7 @@ def _program_samples(name: str, overrides=()):
 
     machine = load_machine("kx10", list(overrides))
     path = build_path(read_program(DATA / name).blocks, PathSettings.from_machine(machine))
-    samples, _ = path_samples(path, machine)
+    samples = path_samples(path, machine)
     return samples, PlannerLimits.from_machine(machine)
 
 
