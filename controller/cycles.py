@@ -149,7 +149,6 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
     sum_sq, max_contour = 0.0, 0.0
     max_err = np.zeros(3)
     moving = below50 = below90 = 0
-    last = None
     for chunk in stream.chunks(int(chunk_rows)):
         rows = chunk.rows
         mask = feedforward(rows.s_mm) if feedforward is not None else None
@@ -173,14 +172,13 @@ def run_cycles(stream: SetpointStream, drives: DriveStream, checker: LimitChecke
         if on_chunk is not None:
             on_chunk(rows, rows.pos_mm - error)
         kept.add(chunk.start, rows, error, contour)
-        last = rows
     traj = kept.trajectory()
     actual = traj.pos_mm - kept.error_mm
     for arr in (actual, kept.error_mm, kept.contour_mm):
         arr.setflags(write=False)
     n_moving = max(moving, 1)
     return CycleRun(
-        n_rows=n, cycle_time_s=float(last.t_s[-1]), stride=stride, trajectory=traj,
+        n_rows=n, cycle_time_s=float(traj.t_s[-1]), stride=stride, trajectory=traj,  # (the last row is kept)
         response=AxisResponse(actual, kept.error_mm), contour_first_order_mm=kept.contour_mm,
         max_contour_mm=max_contour, rms_contour_mm=float(np.sqrt(sum_sq / n)), max_following_per_axis_mm=max_err,
         time_share_below_50pct=below50 / n_moving, time_share_below_90pct=below90 / n_moving,
