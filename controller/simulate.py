@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from itertools import chain
+from operator import attrgetter
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -323,9 +325,14 @@ def cam_points(program: NcProgram, path: Path) -> tuple[np.ndarray, np.ndarray]:
     from controller.nc import Motion
 
     skip, arc = (Motion.DWELL, Motion.STOP), (Motion.ARC_CW, Motion.ARC_CCW)
-    # per block: 0 skipped (no programmed point), 1 end point, 2 arc; its end point and line
-    kind = np.fromiter((0 if b.motion in skip or (b.spline is not None and not b.spline.has_point)
-                        else 2 if b.motion in arc else 1 for b in program.blocks), np.int8, len(program.blocks))
+    code = {m: 0 if m in skip else 2 if m in arc else 1 for m in Motion}
+    all_blocks = program.blocks
+    n_blocks = len(all_blocks)
+    # per block: 0 skipped (no programmed point), 1 end point, 2 arc (columns read once: a
+    # generator over 169k blocks costs ~15 ms, a Python list per block ~4x that)
+    kind = np.fromiter((0 if sp is not None and not sp.has_point else code[m]
+                        for m, sp in zip(map(attrgetter("motion"), all_blocks), map(attrgetter("spline"), all_blocks))),
+                       np.int8, n_blocks)
     step = reference_step_mm(path.length_mm)
     # every kept block gives its end point; an arc gives points every `step` along it before that
     blocks = np.flatnonzero(kind)
@@ -337,13 +344,13 @@ def cam_points(program: NcProgram, path: Path) -> tuple[np.ndarray, np.ndarray]:
     k = np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count) + 1  # 1 … count per block
     frac = k / np.repeat(count, count)
     on_arc = is_arc[owner]
-    all_blocks = program.blocks
-    ends = np.array([all_blocks[i].end_mm for i in blocks.tolist()], dtype=float).reshape(-1, 3)
-    pts = ends[owner].copy()
+    ends = np.fromiter(chain.from_iterable(map(attrgetter("end_mm"), all_blocks)), float,
+                       3 * n_blocks).reshape(-1, 3)[blocks]
+    pts = ends[owner]
     if on_arc.any():
         s = s0[owner[on_arc]] + frac[on_arc] * (s1 - s0)[owner[on_arc]]
         pts[on_arc] = path.evaluate(np.clip(s, 0.0, path.length_mm), 0)[0]
-    line_of = np.array([all_blocks[i].line for i in blocks.tolist()], dtype=np.int64)
+    line_of = np.asarray(path.block_line, dtype=np.int64)[blocks]  # the blocks' NC lines
     pts = np.vstack([np.asarray(path.start_mm, dtype=float)[None, :], pts])
     lines = np.concatenate([[path.blocks[0].line if path.blocks else 0], line_of[owner]])
     keep = np.r_[True, np.any(np.abs(np.diff(pts, axis=0)) > 1e-12, axis=1)]
