@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import ctypes
 import gc
+import os
+import platform
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -46,3 +49,42 @@ def searchsorted_sorted(a: np.ndarray, v: np.ndarray, side: str = "left") -> np.
     first = np.searchsorted(v, a[lo:hi], side="left" if side == "right" else "right")
     counts = np.diff(np.concatenate([[0], first, [v.size]]))
     return np.repeat(np.arange(lo, hi + 1, dtype=np.intp), counts)
+
+
+# glibc mallopt parameters (malloc.h) and the values vcnc sets (see tune_allocator)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+MMAP_THRESHOLD_BYTES = 64 << 20
+TRIM_THRESHOLD_BYTES = 256 << 20
+_tuned: bool | None = None
+
+
+def tune_allocator() -> bool:
+    """Let glibc keep freed large blocks for reuse instead of returning them to the kernel.
+
+    A long run allocates and frees the same few-MB numpy temporaries thousands of times (one
+    set per 65,536-cycle chunk, per measure pass).  By default glibc serves blocks above a
+    dynamic threshold (128 kB to 32 MB) with ``mmap`` and trims the heap top on every free, so
+    each new temporary is fresh memory that the kernel must fault in and zero page by page.
+    Raising the mmap threshold to 64 MB and the trim threshold to 256 MB keeps those blocks in
+    the heap (measured on stellabee1, one core: 265k -> 168k page faults, 0.2-0.4 s less system
+    time, peak RSS unchanged).  The price: up to 256 MB of freed memory may stay with the
+    process until it exits.
+
+    Process-wide and idempotent; a no-op off glibc, and when the environment variable
+    ``VCNC_ALLOCATOR`` is ``default`` (or glibc's own ``MALLOC_*_THRESHOLD_`` variables are set,
+    which win).  Returns True when the thresholds are in effect.
+    """
+    global _tuned
+    if _tuned is None:
+        _tuned = False
+        wanted = os.environ.get("VCNC_ALLOCATOR", "") != "default" and not any(
+            k in os.environ for k in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_"))
+        if wanted and platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
+            try:
+                mallopt = ctypes.CDLL(None).mallopt
+            except (OSError, AttributeError):
+                return False
+            mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
+            _tuned = bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)) and bool(
+                mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES))
+    return _tuned

@@ -33,7 +33,7 @@ from controller.interpolator import Dwell, SetpointStream, Trajectory
 from controller.nc import Dynamics, NcProgram, read_program
 from controller.path import Path, PathSettings, build_path
 from controller.planner import FeedPlan, LimitReason, PathSamples, PlannerLimits, Profile, plan_feed
-from controller.perf import searchsorted_sorted
+from controller.perf import searchsorted_sorted, tune_allocator
 from controller.violations import LimitChecker, LimitViolation
 from machine_models import MachineModel, load_machine
 from machine_models.drives import AxisResponse, DriveStream, feedforward_mode
@@ -244,8 +244,14 @@ def simulate(
     on_chunk : callable, optional
         Called with every chunk of set-points (a Trajectory) and their actual positions
         ((n, 3) mm), in order: every IPO cycle, e.g. for a trace file.
+
+    Notes
+    -----
+    The first call raises glibc's allocator thresholds for the whole process
+    (:func:`controller.perf.tune_allocator`; ``VCNC_ALLOCATOR=default`` opts out).
     """
     say = progress or (lambda stage: None)
+    tune_allocator()  # large temporaries are reused, not faulted in again (controller.perf)
     mach = _as_machine(machine, overrides)
     start = tuple(start_mm) if start_mm is not None else tuple(mach.start_mm)
     say("reading the program")
