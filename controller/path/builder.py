@@ -15,11 +15,20 @@
    ending at the corner.
 5. Lay the elements end to end along s; record where each block begins and
    ends, the events, and the joints (vectorised).
+
+The blocks are read as columns first (:class:`_Blocks`: kind, line length, G0/G1, exact
+stops, one C-level pass each), so lines, zero-length blocks and events cost no Python code
+per block: only arcs, spline curves, corner blends and events are handled one by one.
+A line's length is ``math.dist(start, end)``, and s is the running sum of the element
+lengths in path order (``np.cumsum``, which adds left to right like a loop).
 """
 
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
+from itertools import chain, compress
+from operator import attrgetter
 
 import numpy as np
 
@@ -54,31 +63,6 @@ class _Group:
         self.kind, self.first, self.last = kind, first, last
         self.pieces: list = []  # (family, geometry, length_mm, kind_code, first_block, last_block)
         self.block_local_s = None  # spline groups: begin s of each block from the group start
-
-
-def _group_blocks(blocks: tuple[Block, ...]) -> list[_Group]:
-    groups, i, n = [], 0, len(blocks)
-    while i < n:
-        b = blocks[i]
-        if b.motion is Motion.SPLINE:
-            if b.spline is None:
-                raise NcProgramError("spline block without spline data", b.loc)
-            j = i + 1
-            while (j < n and blocks[j].motion is Motion.SPLINE and blocks[j].spline is not None
-                   and blocks[j].spline.kind is b.spline.kind and not blocks[j].spline.starts_curve):
-                j += 1
-            groups.append(_Group("spline", i, j - 1))
-            i = j
-            continue
-        if b.motion in (Motion.RAPID, Motion.LINEAR):
-            moved = math.dist(b.start_mm, b.end_mm) > ZERO_LENGTH_MM
-            groups.append(_Group("line" if moved else "zero", i, i))
-        elif b.motion in (Motion.ARC_CW, Motion.ARC_CCW):
-            groups.append(_Group("arc", i, i))
-        else:
-            groups.append(_Group("event", i, i))
-        i += 1
-    return groups
 
 
 def _unit(v: np.ndarray) -> np.ndarray | None:
@@ -154,33 +138,93 @@ def _piece_tangent(piece, at_end: bool) -> np.ndarray:
     return geom.evaluate(s, 1)[1][0]
 
 
-def _neighbour(groups: list[_Group], g: int, step: int) -> _Group | None:
-    k = g + step
-    while 0 <= k < len(groups) and groups[k].kind == "zero":
-        k += step
-    if not 0 <= k < len(groups) or groups[k].kind == "event":
-        return None
-    return groups[k]
+# --- the blocks as columns -------------------------------------------------------------
+
+# What each block makes (_Blocks.kind): a group of its own, except consecutive SPLINE blocks
+# of one curve, which make one group.
+_ZERO, _LINE, _ARC, _EVENT, _SPLINE = range(5)
+
+_motion_of, _start_of, _end_of = attrgetter("motion"), attrgetter("start_mm"), attrgetter("end_mm")
+_path_mode_of, _exact_stop_of = attrgetter("modal.path_mode"), attrgetter("exact_stop")
+_line_of, _feed_of, _length_of = attrgetter("loc.line"), attrgetter("feed_mm_s"), attrgetter("length_mm")
 
 
-def _build_group(group: _Group, blocks, settings: PathSettings) -> None:
+def _identities(objects, n: int) -> np.ndarray:
+    """``id`` of each object, (n,): ``x is Motion.RAPID`` for every block becomes one array compare."""
+    return np.fromiter(map(id, objects), np.uintp, n)
+
+
+class _Blocks:
+    """The per-block columns the builder works on, each read in one pass (no Python code per block).
+
+    kind : (B,) int8
+        _ZERO (a G0/G1 that moves at most ZERO_LENGTH_MM), _LINE, _ARC, _SPLINE, _EVENT (dwell, stop).
+    length : (B,) float
+        ``math.dist(start_mm, end_mm)`` of the G0/G1 blocks (a line's length), 0 elsewhere.
+    rapid, linear, stops : (B,) bool
+        G0, G1, and the exact stop at the block end (G9, G60/G61).
+    path_mode : (B,) ids of the blocks' ``modal.path_mode``.
+    starts, ends : lists of the blocks' ``start_mm`` and ``end_mm``.
+    arc_blocks : list of the arc blocks' indices.
+    """
+
+    def __init__(self, blocks):
+        n = self.n = len(blocks)
+        motion = _identities(map(_motion_of, blocks), n)
+        self.rapid, self.linear = motion == id(Motion.RAPID), motion == id(Motion.LINEAR)
+        straight = self.rapid | self.linear
+        self.starts, self.ends = list(map(_start_of, blocks)), list(map(_end_of, blocks))
+        flags = straight.tolist()
+        dist = np.fromiter(map(math.dist, compress(self.starts, flags), compress(self.ends, flags)), float,
+                           int(np.count_nonzero(straight)))
+        self.length = np.zeros(n)
+        self.length[straight] = dist
+        kind = np.full(n, _EVENT, np.int8)
+        kind[straight] = np.where(dist > ZERO_LENGTH_MM, _LINE, _ZERO)
+        kind[(motion == id(Motion.ARC_CW)) | (motion == id(Motion.ARC_CCW))] = _ARC
+        kind[motion == id(Motion.SPLINE)] = _SPLINE
+        self.kind = kind
+        self.arc_blocks = np.flatnonzero(kind == _ARC).tolist()
+        self.path_mode = _identities(map(_path_mode_of, blocks), n)
+        self.stops = np.fromiter(map(_exact_stop_of, blocks), bool, n)
+        self.stops |= self.path_mode == id(PathMode.EXACT_STOP)
+
+
+def _build_spline(group: _Group, blocks, settings: PathSettings) -> None:
+    """Build a BSPLINE, NURBS or G5/G5.1 curve (CSPLINE/ASPLINE wait for their neighbours)."""
     b = blocks[group.first]
-    if group.kind == "line":
-        group.pieces.append((LINE, (b.start_mm, b.end_mm), math.dist(b.start_mm, b.end_mm), 0,
-                             group.first, group.first))
-    elif group.kind == "arc":
-        arc = resolve_arc(b, settings.arc_radius_tolerance_mm)
-        group.pieces.append((ARC, arc, arc.length_mm, 1, group.first, group.first))
-    elif group.kind == "spline" and b.spline.kind not in _INTERPOLATING:
-        blks = list(blocks[group.first : group.last + 1])
-        kind = b.spline.kind
-        if kind is SplineKind.BSPLINE:
-            build = build_bspline(blks, settings)
-        elif kind is SplineKind.NURBS:
-            build = build_nurbs_linuxcnc(blks) if b.spline.knot is None else build_nurbs_fanuc(blks, settings)
-        else:
-            build = build_bezier(blks)
-        _spline_pieces(group, build, settings, _SPLINE_CODE[kind])
+    blks = list(blocks[group.first : group.last + 1])
+    kind = b.spline.kind
+    if kind is SplineKind.BSPLINE:
+        build = build_bspline(blks, settings)
+    elif kind is SplineKind.NURBS:
+        build = build_nurbs_linuxcnc(blks) if b.spline.knot is None else build_nurbs_fanuc(blks, settings)
+    else:
+        build = build_bezier(blks)
+    _spline_pieces(group, build, settings, _SPLINE_CODE[kind])
+
+
+def _neighbour(cols: _Blocks, arcs: list, spline_at: dict, k: int, step: int) -> _Group | None:
+    """The moving group from block ``k`` on in direction ``step``, skipping zero-length blocks.
+
+    None at the program's ends and at a dwell or stop.  ``spline_at``: the spline groups
+    by their first and last block.
+    """
+    kind = cols.kind
+    while 0 <= k < cols.n and kind[k] == _ZERO:
+        k += step
+    if not 0 <= k < cols.n or kind[k] == _EVENT:
+        return None
+    if kind[k] == _SPLINE:
+        return spline_at[k]
+    if kind[k] == _LINE:
+        group = _Group("line", k, k)
+        group.pieces.append((LINE, (cols.starts[k], cols.ends[k]), float(cols.length[k]), 0, k, k))
+    else:
+        group = _Group("arc", k, k)
+        arc = arcs[bisect_left(cols.arc_blocks, k)]
+        group.pieces.append((ARC, arc, arc.length_mm, 1, k, k))
+    return group
 
 
 def build_path(blocks, settings=None) -> Path:
@@ -211,52 +255,94 @@ def build_path(blocks, settings=None) -> Path:
 
 
 def _build(blocks: tuple[Block, ...], settings: PathSettings) -> Path:
-    groups = _group_blocks(blocks)
-    for group in groups:
-        _build_group(group, blocks, settings)
-    for g, group in enumerate(groups):
-        if group.kind == "spline" and blocks[group.first].spline.kind in _INTERPOLATING:
-            before, after = _neighbour(groups, g, -1), _neighbour(groups, g, +1)
+    cols = _Blocks(blocks)
+    splines = _spline_groups(blocks, cols)
+    arcs = _build_arcs_and_splines(blocks, cols, splines, settings)
+    spline_at = {}
+    for group in splines:
+        spline_at[group.first] = spline_at[group.last] = group
+    for group in splines:
+        if blocks[group.first].spline.kind in _INTERPOLATING:
+            before = _neighbour(cols, arcs, spline_at, group.first - 1, -1)
+            after = _neighbour(cols, arcs, spline_at, group.last + 1, +1)
             t_in = _piece_tangent(before.pieces[-1], at_end=True) if before else None
             t_out = _start_tangent(after, blocks) if after else None
             build = build_interpolating(list(blocks[group.first : group.last + 1]), settings, t_in, t_out)
             _spline_pieces(group, build, settings, _SPLINE_CODE[blocks[group.first].spline.kind])
-    if settings.rounding:
-        _round_corners(blocks, groups, settings)
-    return _layout(blocks, groups, settings)
+    trimmed = _round_corners(blocks, cols, settings) if settings.rounding else {}
+    return _layout(blocks, cols, splines, arcs, trimmed, settings)
 
 
-def _round_corners(blocks, groups: list[_Group], settings: PathSettings) -> None:
-    """Replace rounded line–line corners by blends: trim both lines, append the blend to the first."""
-    corners = []  # (group of the line in, group of the line out, CornerBlend)
-    previous = None  # the last line group, if only zero-length groups follow it
-    for g, group in enumerate(groups):
-        if group.kind == "zero":
+def _spline_groups(blocks, cols: _Blocks) -> list[_Group]:
+    """The spline curves: consecutive SPLINE blocks of one kind, until a block with ``starts_curve``."""
+    groups, n, taken = [], cols.n, 0
+    for i in np.flatnonzero(cols.kind == _SPLINE).tolist():
+        if i < taken:
             continue
-        if group.kind == "line" and previous is not None:
-            first = groups[previous].first
-            if blocks[first].modal.path_mode in ROUNDING_MODES:
-                blend = plan_blend(blocks, first, group.first, settings)
-                if blend is not None:
-                    corners.append((previous, g, blend))
-        previous = g if group.kind == "line" else None
+        b = blocks[i]
+        if b.spline is None:
+            raise NcProgramError("spline block without spline data", b.loc)
+        j = i + 1
+        while (j < n and blocks[j].motion is Motion.SPLINE and blocks[j].spline is not None
+               and blocks[j].spline.kind is b.spline.kind and not blocks[j].spline.starts_curve):
+            j += 1
+        groups.append(_Group("spline", i, j - 1))
+        taken = j
+    return groups
+
+
+def _build_arcs_and_splines(blocks, cols: _Blocks, splines: list[_Group], settings: PathSettings) -> list:
+    """Resolve the arcs (returned in block order) and build the BSPLINE/NURBS/G5 curves.
+
+    In block order, so the first bad block of the program is the one reported.
+    """
+    tol, arc_blocks = settings.arc_radius_tolerance_mm, cols.arc_blocks
+    arcs, done = [], 0
+    for group in splines:
+        upto = bisect_left(arc_blocks, group.first)
+        arcs += [resolve_arc(blocks[i], tol) for i in arc_blocks[done:upto]]
+        done = upto
+        if blocks[group.first].spline.kind not in _INTERPOLATING:
+            _build_spline(group, blocks, settings)
+    arcs += [resolve_arc(blocks[i], tol) for i in arc_blocks[done:]]
+    return arcs
+
+
+def _round_corners(blocks, cols: _Blocks, settings: PathSettings) -> dict[int, list]:
+    """The rounded line–line corners: per line block that is trimmed, its new pieces.
+
+    A corner is between two lines with only zero-length blocks between them; the line
+    in keeps what is left of it and gets the blend as its last piece.
+    """
+    kind = cols.kind
+    moving = np.flatnonzero(kind != _ZERO)
+    into, out = moving[:-1], moving[1:]
+    # plan_blend rounds only G1–G1 corners whose first block is in a rounding mode: ask it about those
+    rounding = np.isin(cols.path_mode[into], np.array([id(mode) for mode in ROUNDING_MODES], np.uintp))
+    maybe = (kind[into] == _LINE) & (kind[out] == _LINE) & cols.linear[into] & cols.linear[out] & rounding
+    corners = []  # (line in, line out, CornerBlend)
+    for i, j in zip(into[maybe].tolist(), out[maybe].tolist()):
+        blend = plan_blend(blocks, i, j, settings)
+        if blend is not None:
+            corners.append((i, j, blend))
     if not corners:
-        return
-    trims: dict[int, list] = {}  # group -> [cut at the start, cut at the end, blend segment]
-    for (g_in, g_out, blend), seg in zip(corners, blend_segments([c[2] for c in corners])):
-        trims.setdefault(g_in, [0.0, 0.0, None])[1:] = [blend.trim_mm, seg]
-        trims.setdefault(g_out, [0.0, 0.0, None])[0] = blend.trim_mm
-    for g, (cut_start, cut_end, seg) in trims.items():
-        group = groups[g]
-        _, (start, end), length, kind_code, first, last = group.pieces[0]
-        a, b = np.asarray(start, float), np.asarray(end, float)
-        m = (b - a) / length
-        group.pieces = []
+        return {}
+    trims: dict[int, list] = {}  # block -> [cut at the start, cut at the end, blend segment]
+    for (i, j, blend), seg in zip(corners, blend_segments([c[2] for c in corners])):
+        trims.setdefault(i, [0.0, 0.0, None])[1:] = [blend.trim_mm, seg]
+        trims.setdefault(j, [0.0, 0.0, None])[0] = blend.trim_mm
+    pieces = {}
+    for k, (cut_start, cut_end, seg) in trims.items():
+        length = float(cols.length[k])
+        start, end = np.asarray(cols.starts[k], float), np.asarray(cols.ends[k], float)
+        m = (end - start) / length
+        pieces[k] = []
         if length - cut_start - cut_end > ZERO_LENGTH_MM:
-            group.pieces.append((LINE, (tuple(a + cut_start * m), tuple(b - cut_end * m)),
-                                 length - cut_start - cut_end, kind_code, first, last))
+            pieces[k].append((LINE, (tuple(start + cut_start * m), tuple(end - cut_end * m)),
+                              length - cut_start - cut_end, 0, k, k))
         if seg is not None:
-            group.pieces.append((CURVE, seg, seg.length_mm, BLEND_KIND_CODE, first, last))
+            pieces[k].append((CURVE, seg, seg.length_mm, BLEND_KIND_CODE, k, k))
+    return pieces
 
 
 def _event(block: Block, index: int, s: float) -> PathEvent:
@@ -267,55 +353,87 @@ def _event(block: Block, index: int, s: float) -> PathEvent:
     return PathEvent(kind, s, index, block.line, code=block.stop_code)
 
 
-def _stops_here(block: Block) -> bool:
-    return block.exact_stop or block.modal.path_mode is PathMode.EXACT_STOP
+def _layout(blocks, cols: _Blocks, splines: list[_Group], arcs: list, trimmed: dict[int, list],
+            settings: PathSettings) -> Path:
+    """Lay the elements end to end along s, in block order.
 
+    A line or arc block is one element unless it has pieces of its own (a trimmed line:
+    ``trimmed``; a spline curve: its group's pieces, at its first block); those are filled
+    in one by one, the rest as columns.  s is the running sum of the lengths, in element
+    order (``np.cumsum`` adds left to right, as a loop would).
+    """
+    n, kind = cols.n, cols.kind
+    own = {group.first: group.pieces for group in splines}  # block -> its pieces
+    own.update(trimmed)
+    own_blocks = sorted(own)
+    single = (kind == _LINE) | (kind == _ARC)
+    counts = single.astype(np.intp)
+    if own_blocks:
+        single[own_blocks] = False
+        counts[own_blocks] = [len(own[i]) for i in own_blocks]
+    end = np.cumsum(counts)
+    begin = end - counts  # each block's first element
+    n_elements = int(end[-1]) if n else 0
+    family, kind_code = np.zeros(n_elements, np.int8), np.zeros(n_elements, np.int8)  # LINE, "line"
+    first, length = np.empty(n_elements, np.intp), np.empty(n_elements)
+    at = begin[single]
+    first[at] = np.flatnonzero(single)
+    length[at] = cols.length[single]
+    arc_at = begin[cols.arc_blocks]
+    family[arc_at], kind_code[arc_at] = ARC, 1
+    length[arc_at] = np.fromiter(map(_length_of, arcs), float, len(arcs))
+    # the running s of a loop turns into a numpy float after the first numpy-float length
+    numpy_from = next((int(e) for e, arc in zip(arc_at, arcs) if isinstance(arc.length_mm, np.generic)),
+                      n_elements + 1)
+    last = first.copy()
+    line_geometry, curves, blends = {}, [], []  # blends: (element, group's first element, block)
+    for i in own_blocks:
+        o = int(begin[i])
+        for e, (fam, geom, piece_length, code, first_block, last_block) in enumerate(own[i], o):
+            family[e], kind_code[e], length[e] = fam, code, piece_length
+            first[e], last[e] = first_block, last_block
+            if isinstance(piece_length, np.generic):
+                numpy_from = min(numpy_from, e)
+            if fam == LINE:
+                line_geometry[e] = geom
+            else:  # own pieces are lines and curves only
+                curves.append(geom)
+                if isinstance(geom, BlendSegment):
+                    blends.append((e, o, first_block))
+    s_at = np.zeros(n_elements + 1)  # s at the start of each element, and the path end
+    np.cumsum(length, out=s_at[1:])
 
-def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
-    n_blocks = len(blocks)
-    block_s, block_end = np.zeros(n_blocks), np.zeros(n_blocks)
-    rows: list[tuple] = []  # per element: family, member, s_start, length, kind, first, last
-    line_ends, arcs, curves, events = [], [], [], []
-    blend_starts = []  # (s, block) where a corner blend begins inside its block
-    s = 0.0
-    for group in groups:
-        if group.kind in ("zero", "event"):
-            block_s[group.first] = block_end[group.first] = s
-            if group.kind == "event":
-                events.append(_event(blocks[group.first], group.first, s))
-            continue
-        s0 = s
-        for family, geom, length, kind_code, first, last in group.pieces:
-            if s > s0 and isinstance(geom, BlendSegment):
-                blend_starts.append((s, first))
-            store = line_ends if family == LINE else arcs if family == ARC else curves
-            rows.append((family, len(store), s, length, kind_code, first, last))
-            store.append(geom)
-            s += length
-        if group.kind == "spline":
-            local = group.block_local_s
-            block_s[group.first : group.last + 1] = s0 + local
-            block_end[group.first : group.last + 1] = s0 + np.append(local[1:], group.end_local_s)
-            piece_starts = np.array([r[2] for r in rows[-len(group.pieces):]])
-            for j in range(group.first, group.last + 1):
-                inside = block_end[j] < s - 1e-12 and not np.any(np.abs(piece_starts - block_end[j]) <= 1e-12)
-                if inside and _stops_here(blocks[j]):
-                    events.append(PathEvent("exact_stop", float(block_end[j]), j, blocks[j].line))
-        else:
-            block_s[group.first], block_end[group.first] = s0, s
+    def s_value(e: int) -> float:
+        return float(s_at[e]) if e <= numpy_from else s_at[e]
+
+    block_s, block_end = s_at[begin], s_at[end]
+    events = [_event(blocks[i], i, s_value(int(begin[i]))) for i in np.flatnonzero(kind == _EVENT).tolist()]
+    for group in splines:
+        o = int(begin[group.first])
+        s0, s = s_at[o], s_at[o + len(group.pieces)]
+        local = group.block_local_s
+        block_s[group.first : group.last + 1] = s0 + local
+        block_end[group.first : group.last + 1] = s0 + np.append(local[1:], group.end_local_s)
+        piece_starts = s_at[o : o + len(group.pieces)]
+        for j in range(group.first, group.last + 1):
+            inside = block_end[j] < s - 1e-12 and not np.any(np.abs(piece_starts - block_end[j]) <= 1e-12)
+            if inside and cols.stops[j]:
+                events.append(PathEvent("exact_stop", float(block_end[j]), j, blocks[j].line))
+    events.sort(key=lambda ev: ev.block_index)  # made in block order (the same order for NaN s too)
     events.sort(key=lambda ev: (ev.s_mm, ev.block_index))
-    names = ("family", "member", "s_start", "length", "kind", "first", "last")
-    cols = dict(zip(names, zip(*rows))) if rows else {k: () for k in names}
-    lines = LineFamily(np.array([p[0] for p in line_ends], float).reshape(-1, 3),
-                       np.array([p[1] for p in line_ends], float).reshape(-1, 3))
-    geometry = Geometry(cols["family"], cols["member"], cols["s_start"], cols["length"], lines,
-                        ArcFamily(arcs), curves)
-    rapid = np.array([blocks[f].motion is Motion.RAPID for f in cols["first"]], bool)
-    table = ElementTable(np.array(cols["kind"], np.int8), geometry.s_start_mm, geometry.length_mm,
-                         np.array(cols["first"], np.intp), np.array(cols["last"], np.intp), rapid)
+    member = np.empty(n_elements, np.intp)
+    for fam in (LINE, ARC, CURVE):
+        sel = family == fam
+        member[sel] = np.arange(np.count_nonzero(sel))
+    line_blocks = first[family == LINE]
+    lines = _line_family(cols, line_blocks, {int(member[e]): geom for e, geom in line_geometry.items()})
+    geometry = Geometry(family, member, s_at[:-1].copy(), length, lines, ArcFamily(arcs), curves)
+    rapid = cols.rapid[first]
+    table = ElementTable(kind_code, geometry.s_start_mm, geometry.length_mm, first, last, rapid)
     freeze(table.kind_code, table.first_block, table.last_block, rapid, block_s, block_end)
     owners = np.flatnonzero(block_end > block_s)
     owner_s = block_s[owners]
+    blend_starts = [(s_value(e), b) for e, o, b in blends if s_at[e] > s_at[o]]  # not at its block's start
     if blend_starts:  # a blend begins a second owned piece of its block: Path.sample_s samples it
         extra_s, extra_block = (np.array(x) for x in zip(*blend_starts))
         order = np.argsort(np.concatenate([owner_s, extra_s]), kind="stable")
@@ -324,14 +442,30 @@ def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
     start = np.asarray(blocks[0].start_mm if blocks else (0.0, 0.0, 0.0), float)
     if geometry.n_elements:
         start = geometry.evaluate(np.zeros(1, np.intp), np.zeros(1), 0)[0][0]
-    arrays = [np.array([b.line for b in blocks], np.intp), np.array([b.feed_mm_s for b in blocks], float),
+    arrays = [np.fromiter(map(_line_of, blocks), np.intp, n), np.fromiter(map(_feed_of, blocks), float, n),
               owner_s, owners]
     freeze(*arrays, start)
-    return Path(blocks, settings, s, start, block_s, block_end, table,
-                _joints(blocks, geometry, table, events, settings), tuple(events), geometry, *arrays)
+    return Path(blocks, settings, s_value(n_elements), start, block_s, block_end, table,
+                _joints(cols.stops, geometry, table, events, settings), tuple(events), geometry, *arrays)
 
 
-def _joints(blocks, geometry: Geometry, table: ElementTable, events, settings) -> JointTable:
+def _line_family(cols: _Blocks, line_blocks: np.ndarray, trimmed: dict[int, tuple]) -> LineFamily:
+    """The lines of the path (blocks ``line_blocks``, in path order) from their blocks' points,
+    except the trimmed ones: line -> (start, end)."""
+    every = cols.kind == _LINE
+    flags, m = every.tolist(), int(np.count_nonzero(every))
+    starts = np.fromiter(chain.from_iterable(compress(cols.starts, flags)), float, 3 * m).reshape(m, 3)
+    ends = np.fromiter(chain.from_iterable(compress(cols.ends, flags)), float, 3 * m).reshape(m, 3)
+    if len(line_blocks) != m:
+        rows = np.searchsorted(np.flatnonzero(every), line_blocks)
+        starts, ends = starts[rows], ends[rows]
+    for r, (a, b) in trimmed.items():
+        starts[r], ends[r] = a, b
+    return LineFamily(starts, ends)
+
+
+def _joints(stop_flags: np.ndarray, geometry: Geometry, table: ElementTable, events, settings) -> JointTable:
+    """The joints between consecutive elements (``stop_flags``: the blocks with an exact stop)."""
     n = geometry.n_elements - 1
     if n <= 0:
         empty3, empty = np.zeros((0, 3)), np.zeros(0)
@@ -343,7 +477,6 @@ def _joints(blocks, geometry: Geometry, table: ElementTable, events, settings) -
     cross = np.linalg.norm(np.cross(t_in, t_out), axis=1)
     angle = np.arctan2(cross, np.einsum("ij,ij->i", t_in, t_out))
     first_after, last_before = table.first_block[right], table.last_block[left]
-    stop_flags = np.array([_stops_here(b) for b in blocks], bool)
     cum_stop = np.concatenate([[0], np.cumsum(stop_flags)])
     exact = cum_stop[np.maximum(first_after, last_before)] - cum_stop[last_before] > 0
     event_blocks = np.array(sorted(ev.block_index for ev in events if ev.kind != "exact_stop"), np.intp)
