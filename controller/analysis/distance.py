@@ -43,9 +43,10 @@ Windowed search (``s_hint_mm``, ``window_mm``): only the segments whose paramete
 [s_hint − w, s_hint + w] are candidates.  This is the "same place on the path" distance, e.g. the
 actual tool point against the commanded path near the commanded s, which cannot jump to another
 pass of a raster that happens to be closer.  Exact within the window, and the brute force's
-answer (ties to the lowest segment index): branch and bound over runs of 16 consecutive segments,
-the run holding s_hint first, then only the runs of the window whose bounding box comes within
-the best distance.
+answer (ties to the lowest segment index): branch and bound over runs of 8 consecutive segments,
+the run holding s_hint first, then one union box for the runs of the window on each side of it
+(a sparse table of boxes over ranges of runs), and only where that box comes within the best
+distance the runs of that side whose own bounding box does.
 
 Point to smooth curve (``project_to_curve``)
 ---------------------------------------------
@@ -83,8 +84,9 @@ _NEWTON_CHUNK = 32_768
 # distances are compared with this slack (mm) where a rounding error could flip a bound: far above
 # the float64 rounding of a distance (~1e-13 mm at 1 m), far below any length that matters
 _ROUND_MM = 1e-9
-# consecutive segments per bounding box of the windowed search
-_BLOCK = 16
+# consecutive segments per bounding box of the windowed search (8: half the projections of 16 for
+# the run holding the hint; the union boxes keep the tests of the other runs few)
+_BLOCK = 8
 # ordered search (``_walk_search``): used from this many query points (and N >= pieces / 4);
 # every _ANCHOR_STEP-th point is an anchor asked to the tree; a walk step looks at ±_WALK_HALF
 # segments around its guess, at most _WALK_STEPS times; separations are known up to
@@ -587,6 +589,48 @@ def _block_boxes(curve: Curve) -> np.ndarray:
     return np.ascontiguousarray(np.column_stack([lo, hi]).T)
 
 
+def _range_boxes(boxes: np.ndarray, longest: int) -> np.ndarray:
+    """Union boxes of ranges of runs (a sparse table), (6, L · B): lo xyz, hi xyz; column
+    k · B + b is the union of the boxes of runs b .. b + 2^k − 1 (fewer at the end), for ranges
+    of up to ``longest`` runs."""
+    levels = [boxes]
+    width = 1
+    while 2 * width <= longest:
+        prev = levels[-1]
+        union = prev.copy()
+        np.minimum(prev[0:3, :-width], prev[0:3, width:], out=union[0:3, :-width])
+        np.maximum(prev[3:6, :-width], prev[3:6, width:], out=union[3:6, :-width])
+        levels.append(union)
+        width *= 2
+    return np.concatenate(levels, axis=1)
+
+
+def _range_box_distance(p: np.ndarray, levels: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                        n_runs: int) -> np.ndarray:
+    """Distance (C,) of points p (C, 3) to the union box of runs lo .. hi (C,) (lo <= hi), a lower
+    bound of the distance to every segment of those runs: the union of the two (overlapping)
+    power-of-two ranges of ``levels`` (:func:`_range_boxes` of ``n_runs`` runs) covering lo .. hi."""
+    count = hi - lo + 1
+    k = np.zeros_like(count)  # floor(log2(count)), by integer steps (a few: the windows are short)
+    while True:
+        more = count >= np.left_shift(2, k)
+        if not more.any():
+            break
+        k += more
+    first = k * n_runs + lo
+    second = first + (count - np.left_shift(1, k))
+    total = None
+    for c in range(3):  # column by column: 1-D gathers and arithmetic (fast), as _box_distance
+        x = p[:, c]
+        low = np.minimum(np.take(levels[c], first), np.take(levels[c], second))
+        high = np.maximum(np.take(levels[c + 3], first), np.take(levels[c + 3], second))
+        gap = np.maximum(low - x, x - high)
+        np.maximum(gap, 0.0, out=gap)
+        gap *= gap
+        total = gap if total is None else total + gap
+    return np.sqrt(total, out=total)
+
+
 def _box_distance(p: np.ndarray, boxes: np.ndarray, block: np.ndarray) -> np.ndarray:
     """Distance of points p (C, 3) to the boxes ``block`` (C, w), a lower bound of the distance
     to every segment of the block."""
@@ -606,7 +650,8 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
 
     Branch and bound on runs of ``_BLOCK`` segments: the run holding s_hint is measured first;
     the other runs of the window are measured only where their bounding box comes within the
-    best distance (+ rounding slack).  The answer is the brute force's over the window, ties
+    best distance (+ rounding slack), and are tested only on the sides of the home run whose
+    union box (:func:`_range_boxes`) does.  The answer is the brute force's over the window, ties
     included (the lowest segment index among equal distances).
     """
     s = curve.s_mm
@@ -640,8 +685,20 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
         ids = np.arange(lo, min(lo + chunk, len(p)))
         best_d2[ids], best_seg[ids], best_u[ids] = measure(ids, home[ids])
     best = np.sqrt(best_d2)
-    # 2. the other runs of each window, by bounding box; points sorted by their number of runs
+    # 2. the other runs of each window.  First one box per side of the home run (the union of the
+    # runs of the window before it, and after it): where that box is farther than the best
+    # distance, no segment on that side can do better (the usual case: 2 box tests instead of
+    # ~8); the runs of the other sides are then tested by their own boxes
     b_first, b_last = first // _BLOCK, last // _BLOCK
+    levels = _range_boxes(boxes, int(np.max(b_last - b_first, initial=0)))
+    reach = best + _ROUND_MM
+    left = home > b_first
+    left[left] = _range_box_distance(p[left], levels, b_first[left], home[left] - 1, boxes.shape[1]) <= reach[left]
+    right = home < b_last
+    right[right] = _range_box_distance(p[right], levels, home[right] + 1, b_last[right], boxes.shape[1]) <= reach[right]
+    b_first = np.where(left, b_first, home)
+    b_last = np.where(right, b_last, home)
+    # points sorted by their number of runs
     count = b_last - b_first + 1
     order = np.argsort(count, kind="stable")
     order = order[count[order] > 1]

@@ -331,3 +331,26 @@ def test_crowded_midpoints_skip_the_separation():
     seg, _ = distance._tree_search(index, q, distance.DEFAULT_BUDGET_PAIRS)
     np.testing.assert_array_equal(proj.segment, seg)
     assert PolylineIndex.build(raster_curve()).separation() is not None
+
+
+def test_range_boxes_are_the_unions_of_the_run_boxes():
+    # the sparse table's union box of any range of runs is the box of those runs' segments, so
+    # its distance is a lower bound of the distance to each of them
+    from controller.analysis import distance
+
+    rng = np.random.default_rng(14)
+    pts = np.cumsum(rng.normal(0.0, 1.0, (400, 3)), axis=0)
+    curve = Curve.from_points(pts)
+    boxes = distance._block_boxes(curve)
+    n_runs = boxes.shape[1]
+    levels = distance._range_boxes(boxes, n_runs - 1)
+    lo = rng.integers(0, n_runs, 3000)
+    hi = np.minimum(lo + rng.integers(0, n_runs, 3000) % 23, n_runs - 1)
+    q = rng.uniform(pts.min(axis=0) - 2.0, pts.max(axis=0) + 2.0, (3000, 3))
+    d = distance._range_box_distance(q, levels, lo, hi, n_runs)
+    for i in range(len(q)):
+        box_lo, box_hi = boxes[:3, lo[i]:hi[i] + 1].min(axis=1), boxes[3:, lo[i]:hi[i] + 1].max(axis=1)
+        gap = np.maximum(np.maximum(box_lo - q[i], q[i] - box_hi), 0.0)
+        assert abs(d[i] - np.sqrt(gap @ gap)) <= 1e-12 * (1.0 + d[i])
+        segments = np.arange(lo[i] * distance._BLOCK, min((hi[i] + 1) * distance._BLOCK, curve.n_segments))
+        assert d[i] <= brute_segments(q[i], pts, segments)[0] + 1e-12
