@@ -100,7 +100,7 @@ _SEPARATION_REACH = 3.0
 # CAM points, more on coarse rasters; estimated from every _PAIR_SAMPLE_STEP-th midpoint) and the
 # ordered search is not used: it bounds the pairs' memory (16 bytes each)
 _MAX_PAIRS_PER_PIECE = 32
-_PAIR_SAMPLE_STEP = 64
+_PAIR_SAMPLE_STEP = 256
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -376,9 +376,10 @@ def _result(curve: Curve, p: np.ndarray, seg: np.ndarray, u: np.ndarray) -> Proj
     a = np.take(curve.pos_mm, seg, axis=0)  # np.take: 4x faster than fancy indexing for rows
     foot = a + u[:, None] * (np.take(curve.pos_mm, seg + 1, axis=0) - a)
     dist = np.sqrt(_norm2(p - foot))
-    s = curve.s_mm[seg] + u * (curve.s_mm[seg + 1] - curve.s_mm[seg])
+    s_a = np.take(curve.s_mm, seg)
+    s = s_a + u * (np.take(curve.s_mm, seg + 1) - s_a)
     return Projection(_readonly(dist), _readonly(s), _readonly(seg), _readonly(foot),
-                      _readonly(curve.segment_line[seg]))
+                      _readonly(np.take(curve.segment_line, seg)))
 
 
 def _tree_search(index: PolylineIndex, p: np.ndarray, budget: int) -> tuple[np.ndarray, np.ndarray]:

@@ -26,7 +26,8 @@ import numpy as np
 from controller.analysis._arrays import readonly
 from controller.analysis.distance import Curve, PolylineIndex, Projection, project_to_polyline
 from controller.analysis.errors import (
-    ErrorProfile, FollowingError, _deviation, contour_error, following_error, polyline, segment_guess,
+    ErrorProfile, FollowingError, _deviation, _merge, contour_error, following_error, polyline,
+    segment_guess,
 )
 from controller.analysis.slowdown import Slowdown, slowdown
 from controller.analysis.surface import (
@@ -223,8 +224,5 @@ def _total_error(run: RunArrays, cam_index: PolylineIndex, cam_on_path: Projecti
         back = project_to_polyline(cam.pos_mm, actual, s_hint_mm=cam_on_path.s_mm, window_mm=window_mm)
     else:
         back = project_to_polyline(cam.pos_mm, actual)
-    s = np.concatenate([run.s_mm, back.s_mm])
-    order = np.argsort(s, kind="stable")
-    return ErrorProfile(s[order], np.concatenate([fwd.distance_mm, back.distance_mm])[order],
-                        np.concatenate([run.line, back.line])[order],
-                        np.concatenate([fwd.s_mm, cam.s_mm])[order])
+    return _merge([(run.s_mm, fwd.distance_mm, run.line, fwd.s_mm),
+                   (back.s_mm, back.distance_mm, back.line, cam.s_mm)])

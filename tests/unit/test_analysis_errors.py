@@ -140,3 +140,23 @@ def test_zone_comparison_matches_on_the_reference():
 def test_profile_validates_lengths():
     with pytest.raises(ValueError, match="error_mm"):
         ErrorProfile([0.0, 1.0], [0.0], [1, 1], [0.0, 1.0])
+
+
+def test_profile_of_new_arrays_equals_the_copying_constructor():
+    # the merges' no-copy constructor: the same profile, read-only; other dtypes or shapes are
+    # converted (copied) as by the constructor
+    from controller.analysis.errors import ErrorProfile
+
+    rng = np.random.default_rng(3)
+    s, e, ref = np.sort(rng.uniform(0, 10, 50)), rng.uniform(0, 1, 50), rng.uniform(0, 10, 50)
+    line = rng.integers(0, 9, 50)
+    fast = ErrorProfile._of_new_arrays(s.copy(), e.copy(), line.astype(np.int64), ref.copy())
+    slow = ErrorProfile(s, e, line, ref)
+    for name in ("s_mm", "error_mm", "line", "ref_s_mm"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
+        assert getattr(fast, name).dtype == getattr(slow, name).dtype
+        assert not getattr(fast, name).flags.writeable
+    mixed = ErrorProfile._of_new_arrays(s, e, line.astype(np.int32), ref)
+    assert mixed.line.dtype == np.int64 and s.flags.writeable  # converted, the inputs untouched
+    with pytest.raises(ValueError):
+        ErrorProfile._of_new_arrays(s, e[:-1], line.astype(np.int64), ref)
