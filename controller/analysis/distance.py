@@ -901,15 +901,23 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
     seg, u = _search(p, reference, s_hint_mm, window_mm, budget_pairs, segment_guess)
     s_v, pos = curve.s_mm, curve.pos_mm
     out_d = np.zeros(len(p))
-    out_s = np.take(s_v, seg) + u * (np.take(s_v, seg + 1) - np.take(s_v, seg))  # the polyline foot
+    s_a = np.take(s_v, seg)
+    out_s = s_a + u * (np.take(s_v, seg + 1) - s_a)  # the polyline foot
     out_f = np.take(pos, seg, axis=0)
     b = np.take(pos, seg + 1, axis=0)
-    on_a = (p[:, 0] == out_f[:, 0]) & (p[:, 1] == out_f[:, 1]) & (p[:, 2] == out_f[:, 2])
-    on_b = ~on_a & (p[:, 0] == b[:, 0]) & (p[:, 1] == b[:, 1]) & (p[:, 2] == b[:, 2])
-    out_s[on_a] = s_v[seg[on_a]]
-    out_s[on_b] = s_v[seg[on_b] + 1]
-    out_f[on_b] = b[on_b]
-    todo = np.flatnonzero(~(on_a | on_b))
+    # points on a vertex: p = a gives w = 0, so u = 0 exactly; p = b gives w = d, so u = (d·d)·(1/d·d)
+    # within an ulp of 1 (or 0 on a point segment): only those are compared coordinate by coordinate
+    maybe = np.flatnonzero((u == 0.0) | (u >= 1.0 - 1e-9))
+    pm, am, bm = np.take(p, maybe, axis=0), np.take(out_f, maybe, axis=0), np.take(b, maybe, axis=0)
+    on_a = (pm[:, 0] == am[:, 0]) & (pm[:, 1] == am[:, 1]) & (pm[:, 2] == am[:, 2])
+    on_b = ~on_a & (pm[:, 0] == bm[:, 0]) & (pm[:, 1] == bm[:, 1]) & (pm[:, 2] == bm[:, 2])
+    at_a, at_b = maybe[on_a], maybe[on_b]
+    out_s[at_a] = s_v[seg[at_a]]
+    out_s[at_b] = s_v[seg[at_b] + 1]
+    out_f[at_b] = b[at_b]
+    on_vertex = np.zeros(len(p), bool)
+    on_vertex[at_a] = on_vertex[at_b] = True
+    todo = np.flatnonzero(~on_vertex)
     everything = todo.size == len(p)
     # chunks of 32k points keep the Newton temporaries in cache (0.26 s -> 0.19 s for 5e5 points)
     chunk = max(1, min(budget_pairs, _NEWTON_CHUNK))

@@ -354,3 +354,24 @@ def test_range_boxes_are_the_unions_of_the_run_boxes():
         assert abs(d[i] - np.sqrt(gap @ gap)) <= 1e-12 * (1.0 + d[i])
         segments = np.arange(lo[i] * distance._BLOCK, min((hi[i] + 1) * distance._BLOCK, curve.n_segments))
         assert d[i] <= brute_segments(q[i], pts, segments)[0] + 1e-12
+
+
+def test_every_vertex_is_found_on_the_curve_also_at_segment_ends_and_repeats():
+    # the vertex test only compares the points whose u is 0 or within 1e-9 of 1: a point on the
+    # end vertex of its segment (u = (d·d)·(1/d·d), not always exactly 1) or on a repeated vertex
+    # (a point segment, u = 0) must still be found, at distance 0 without refinement
+    rng = np.random.default_rng(15)
+    s = np.cumsum(rng.uniform(0.01, 0.3, 3000))
+    s -= s[0]
+
+    def evaluate(s_mm):
+        s_mm = np.asarray(s_mm)
+        return np.column_stack([np.cos(s_mm / 7.0) * 7.0, np.sin(s_mm / 7.0) * 7.0, 0.01 * s_mm])
+
+    s = np.insert(s, 1500, s[1500])  # a repeated sample: a zero-length segment
+    curve = Curve.from_samples(s, evaluate(s), evaluate=evaluate)
+    q = curve.pos_mm[rng.permutation(len(s))]
+    proj = project_to_curve(q, curve)
+    assert np.all(proj.distance_mm == 0.0)
+    np.testing.assert_array_equal(proj.foot_mm, q)
+    np.testing.assert_array_equal(curve.evaluate(proj.s_mm), q)
