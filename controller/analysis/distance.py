@@ -373,11 +373,22 @@ def _as_points(points_mm: np.ndarray) -> np.ndarray:
 
 
 def _result(curve: Curve, p: np.ndarray, seg: np.ndarray, u: np.ndarray) -> Projection:
-    a = np.take(curve.pos_mm, seg, axis=0)  # np.take: 4x faster than fancy indexing for rows
-    foot = a + u[:, None] * (np.take(curve.pos_mm, seg + 1, axis=0) - a)
-    dist = np.sqrt(_norm2(p - foot))
-    s_a = np.take(curve.s_mm, seg)
-    s = s_a + u * (np.take(curve.s_mm, seg + 1) - s_a)
+    n = len(p)
+    foot = np.empty((n, 3))
+    dist = np.empty(n)
+    s = np.empty(n)
+    pos, s_v = curve.pos_mm, curve.s_mm
+    # in chunks of 32k points, so each chunk's temporaries stay in cache (whole-array passes over
+    # 500k points are memory bound); the same operations on the same numbers
+    for lo in range(0, n, _NEWTON_CHUNK):
+        sl = slice(lo, lo + _NEWTON_CHUNK)
+        sg, uu = seg[sl], u[sl]
+        a = np.take(pos, sg, axis=0)  # np.take: 4x faster than fancy indexing for rows
+        f = foot[sl]
+        np.add(a, uu[:, None] * (np.take(pos, sg + 1, axis=0) - a), out=f)
+        dist[sl] = np.sqrt(_norm2(p[sl] - f))
+        s_a = np.take(s_v, sg)
+        s[sl] = s_a + uu * (np.take(s_v, sg + 1) - s_a)
     return Projection(_readonly(dist), _readonly(s), _readonly(seg), _readonly(foot),
                       _readonly(np.take(curve.segment_line, seg)))
 
@@ -903,18 +914,18 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
     out_d = np.zeros(len(p))
     s_a = np.take(s_v, seg)
     out_s = s_a + u * (np.take(s_v, seg + 1) - s_a)  # the polyline foot
-    out_f = np.take(pos, seg, axis=0)
-    b = np.take(pos, seg + 1, axis=0)
+    out_f = np.empty((len(p), 3))
     # points on a vertex: p = a gives w = 0, so u = 0 exactly; p = b gives w = d, so u = (d·d)·(1/d·d)
     # within an ulp of 1 (or 0 on a point segment): only those are compared coordinate by coordinate
     maybe = np.flatnonzero((u == 0.0) | (u >= 1.0 - 1e-9))
-    pm, am, bm = np.take(p, maybe, axis=0), np.take(out_f, maybe, axis=0), np.take(b, maybe, axis=0)
+    pm, am, bm = (np.take(p, maybe, axis=0), np.take(pos, seg[maybe], axis=0),
+                  np.take(pos, seg[maybe] + 1, axis=0))
     on_a = (pm[:, 0] == am[:, 0]) & (pm[:, 1] == am[:, 1]) & (pm[:, 2] == am[:, 2])
     on_b = ~on_a & (pm[:, 0] == bm[:, 0]) & (pm[:, 1] == bm[:, 1]) & (pm[:, 2] == bm[:, 2])
     at_a, at_b = maybe[on_a], maybe[on_b]
     out_s[at_a] = s_v[seg[at_a]]
     out_s[at_b] = s_v[seg[at_b] + 1]
-    out_f[at_b] = b[at_b]
+    out_f[at_a], out_f[at_b] = am[on_a], bm[on_b]
     on_vertex = np.zeros(len(p), bool)
     on_vertex[at_a] = on_vertex[at_b] = True
     todo = np.flatnonzero(~on_vertex)
@@ -926,7 +937,7 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
         q, sg = (p[ids], seg[ids]) if everything else (np.take(p, ids, axis=0), seg[ids])
         s, foot = _newton_refine(curve, q, sg, out_s[ids])
         # the smaller of |C(s) − p| and the two vertex distances (the first of equal ones)
-        a_k, b_k = out_f[ids], b[ids]
+        a_k, b_k = np.take(pos, sg, axis=0), np.take(pos, sg + 1, axis=0)  # per chunk: in cache
         best = _norm2(foot - q)
         d_a, d_b = _norm2(a_k - q), _norm2(b_k - q)
         use_a = d_a < best
