@@ -100,7 +100,7 @@ _SEPARATION_REACH = 3.0
 # CAM points, more on coarse rasters; estimated from every _PAIR_SAMPLE_STEP-th midpoint) and the
 # ordered search is not used: it bounds the pairs' memory (16 bytes each)
 _MAX_PAIRS_PER_PIECE = 32
-_PAIR_SAMPLE_STEP = 256
+_PAIR_SAMPLE_STEP = 64
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
