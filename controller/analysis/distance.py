@@ -700,14 +700,15 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
     # 2. the other runs of each window.  First one box per side of the home run (the union of the
     # runs of the window before it, and after it): where that box is farther than the best
     # distance, no segment on that side can do better (the usual case: 2 box tests instead of
-    # ~8); the runs of the other sides are then tested by their own boxes
+    # ~8); the runs of the sides whose union box is near are then tested by their own boxes
     b_first, b_last = first // _BLOCK, last // _BLOCK
+    n_runs = boxes.shape[1]
     levels = _range_boxes(boxes, int(np.max(b_last - b_first, initial=0)))
     reach = best + _ROUND_MM
     left = home > b_first
-    left[left] = _range_box_distance(p[left], levels, b_first[left], home[left] - 1, boxes.shape[1]) <= reach[left]
+    left[left] = _range_box_distance(p[left], levels, b_first[left], home[left] - 1, n_runs) <= reach[left]
     right = home < b_last
-    right[right] = _range_box_distance(p[right], levels, home[right] + 1, b_last[right], boxes.shape[1]) <= reach[right]
+    right[right] = _range_box_distance(p[right], levels, home[right] + 1, b_last[right], n_runs) <= reach[right]
     b_first = np.where(left, b_first, home)
     b_last = np.where(right, b_last, home)
     # points sorted by their number of runs
