@@ -687,28 +687,31 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
         rows = np.arange(len(ids))
         return dist2[rows, j], seg[rows, j], u[rows, j]
 
-    # 1. the run holding the hint
-    best_d2 = np.empty(len(p))
-    best_seg = np.zeros(len(p), np.int64)
-    best_u = np.zeros(len(p))
-    home = centre // _BLOCK
-    chunk = max(1, _CACHE_PAIRS // _BLOCK)
-    for lo in range(0, len(p), chunk):
-        ids = np.arange(lo, min(lo + chunk, len(p)))
-        best_d2[ids], best_seg[ids], best_u[ids] = measure(ids, home[ids])
-    best = np.sqrt(best_d2)
-    # 2. the other runs of each window.  First one box per side of the home run (the union of the
-    # runs of the window before it, and after it): where that box is farther than the best
-    # distance, no segment on that side can do better (the usual case: 2 box tests instead of
-    # ~8); the runs of the sides whose union box is near are then tested by their own boxes
+    # 1. the run holding the hint; then, for each side of it, one box: the union of the boxes of
+    # the window's runs on that side (where it is farther than the best distance, no segment on
+    # that side can do better: the usual case, 2 box tests instead of ~8).  Chunk by chunk, so the
+    # temporaries stay in cache
     b_first, b_last = first // _BLOCK, last // _BLOCK
     n_runs = boxes.shape[1]
     levels = _range_boxes(boxes, int(np.max(b_last - b_first, initial=0)))
-    reach = best + _ROUND_MM
-    left = home > b_first
-    left[left] = _range_box_distance(p[left], levels, b_first[left], home[left] - 1, n_runs) <= reach[left]
-    right = home < b_last
-    right[right] = _range_box_distance(p[right], levels, home[right] + 1, b_last[right], n_runs) <= reach[right]
+    best_d2 = np.empty(len(p))
+    best_seg = np.zeros(len(p), np.int64)
+    best_u = np.zeros(len(p))
+    left = np.zeros(len(p), bool)  # the runs before the home run must be tested one by one
+    right = np.zeros(len(p), bool)  # ... and those after it
+    home = centre // _BLOCK
+    chunk = max(1, _CACHE_PAIRS // _BLOCK)
+    for lo in range(0, len(p), chunk):
+        sl = slice(lo, min(lo + chunk, len(p)))
+        d2, best_seg[sl], best_u[sl] = measure(np.arange(sl.start, sl.stop), home[sl])
+        best_d2[sl] = d2
+        reach = np.sqrt(d2) + _ROUND_MM
+        h, bf, bl, q = home[sl], b_first[sl], b_last[sl], p[sl]
+        # a point without runs on a side is given a valid one-run range there, and masked out
+        left[sl] = (h > bf) & (_range_box_distance(q, levels, bf, np.maximum(h - 1, bf), n_runs) <= reach)
+        right[sl] = (h < bl) & (_range_box_distance(q, levels, np.minimum(h + 1, bl), bl, n_runs) <= reach)
+    best = np.sqrt(best_d2)
+    # 2. the runs of the sides whose union box is near, by their own boxes
     b_first = np.where(left, b_first, home)
     b_last = np.where(right, b_last, home)
     # points sorted by their number of runs
