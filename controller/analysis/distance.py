@@ -43,9 +43,10 @@ Windowed search (``s_hint_mm``, ``window_mm``): only the segments whose paramete
 [s_hint − w, s_hint + w] are candidates.  This is the "same place on the path" distance, e.g. the
 actual tool point against the commanded path near the commanded s, which cannot jump to another
 pass of a raster that happens to be closer.  Exact within the window, and the brute force's
-answer (ties to the lowest segment index): branch and bound over runs of 16 consecutive segments,
-the run holding s_hint first, then only the runs of the window whose bounding box comes within
-the best distance.
+answer (ties to the lowest segment index): branch and bound over runs of 8 consecutive segments,
+the run holding s_hint first, then one union box for the runs of the window on each side of it
+(a sparse table of boxes over ranges of runs), and only where that box comes within the best
+distance the runs of that side whose own bounding box does.
 
 Point to smooth curve (``project_to_curve``)
 ---------------------------------------------
@@ -83,8 +84,9 @@ _NEWTON_CHUNK = 32_768
 # distances are compared with this slack (mm) where a rounding error could flip a bound: far above
 # the float64 rounding of a distance (~1e-13 mm at 1 m), far below any length that matters
 _ROUND_MM = 1e-9
-# consecutive segments per bounding box of the windowed search
-_BLOCK = 16
+# consecutive segments per bounding box of the windowed search (8: half the projections of 16 for
+# the run holding the hint; the union boxes keep the tests of the other runs few)
+_BLOCK = 8
 # ordered search (``_walk_search``): used from this many query points (and N >= pieces / 4);
 # every _ANCHOR_STEP-th point is an anchor asked to the tree; a walk step looks at ±_WALK_HALF
 # segments around its guess, at most _WALK_STEPS times; separations are known up to
@@ -371,12 +373,24 @@ def _as_points(points_mm: np.ndarray) -> np.ndarray:
 
 
 def _result(curve: Curve, p: np.ndarray, seg: np.ndarray, u: np.ndarray) -> Projection:
-    a = np.take(curve.pos_mm, seg, axis=0)  # np.take: 4x faster than fancy indexing for rows
-    foot = a + u[:, None] * (np.take(curve.pos_mm, seg + 1, axis=0) - a)
-    dist = np.sqrt(_norm2(p - foot))
-    s = curve.s_mm[seg] + u * (curve.s_mm[seg + 1] - curve.s_mm[seg])
+    n = len(p)
+    foot = np.empty((n, 3))
+    dist = np.empty(n)
+    s = np.empty(n)
+    pos, s_v = curve.pos_mm, curve.s_mm
+    # in chunks of 32k points, so each chunk's temporaries stay in cache (whole-array passes over
+    # 500k points are memory bound); the same operations on the same numbers
+    for lo in range(0, n, _NEWTON_CHUNK):
+        sl = slice(lo, lo + _NEWTON_CHUNK)
+        sg, uu = seg[sl], u[sl]
+        a = np.take(pos, sg, axis=0)  # np.take: 4x faster than fancy indexing for rows
+        f = foot[sl]
+        np.add(a, uu[:, None] * (np.take(pos, sg + 1, axis=0) - a), out=f)
+        dist[sl] = np.sqrt(_norm2(p[sl] - f))
+        s_a = np.take(s_v, sg)
+        s[sl] = s_a + uu * (np.take(s_v, sg + 1) - s_a)
     return Projection(_readonly(dist), _readonly(s), _readonly(seg), _readonly(foot),
-                      _readonly(curve.segment_line[seg]))
+                      _readonly(np.take(curve.segment_line, seg)))
 
 
 def _tree_search(index: PolylineIndex, p: np.ndarray, budget: int) -> tuple[np.ndarray, np.ndarray]:
@@ -587,6 +601,48 @@ def _block_boxes(curve: Curve) -> np.ndarray:
     return np.ascontiguousarray(np.column_stack([lo, hi]).T)
 
 
+def _range_boxes(boxes: np.ndarray, longest: int) -> np.ndarray:
+    """Union boxes of ranges of runs (a sparse table), (6, L · B): lo xyz, hi xyz; column
+    k · B + b is the union of the boxes of runs b .. b + 2^k − 1 (fewer at the end), for ranges
+    of up to ``longest`` runs."""
+    levels = [boxes]
+    width = 1
+    while 2 * width <= longest:
+        prev = levels[-1]
+        union = prev.copy()
+        np.minimum(prev[0:3, :-width], prev[0:3, width:], out=union[0:3, :-width])
+        np.maximum(prev[3:6, :-width], prev[3:6, width:], out=union[3:6, :-width])
+        levels.append(union)
+        width *= 2
+    return np.concatenate(levels, axis=1)
+
+
+def _range_box_distance(p: np.ndarray, levels: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                        n_runs: int) -> np.ndarray:
+    """Distance (C,) of points p (C, 3) to the union box of runs lo .. hi (C,) (lo <= hi), a lower
+    bound of the distance to every segment of those runs: the union of the two (overlapping)
+    power-of-two ranges of ``levels`` (:func:`_range_boxes` of ``n_runs`` runs) covering lo .. hi."""
+    count = hi - lo + 1
+    k = np.zeros_like(count)  # floor(log2(count)), by integer steps (a few: the windows are short)
+    while True:
+        more = count >= np.left_shift(2, k)
+        if not more.any():
+            break
+        k += more
+    first = k * n_runs + lo
+    second = first + (count - np.left_shift(1, k))
+    total = None
+    for c in range(3):  # column by column: 1-D gathers and arithmetic (fast), as _box_distance
+        x = p[:, c]
+        low = np.minimum(np.take(levels[c], first), np.take(levels[c], second))
+        high = np.maximum(np.take(levels[c + 3], first), np.take(levels[c + 3], second))
+        gap = np.maximum(low - x, x - high)
+        np.maximum(gap, 0.0, out=gap)
+        gap *= gap
+        total = gap if total is None else total + gap
+    return np.sqrt(total, out=total)
+
+
 def _box_distance(p: np.ndarray, boxes: np.ndarray, block: np.ndarray) -> np.ndarray:
     """Distance of points p (C, 3) to the boxes ``block`` (C, w), a lower bound of the distance
     to every segment of the block."""
@@ -606,7 +662,8 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
 
     Branch and bound on runs of ``_BLOCK`` segments: the run holding s_hint is measured first;
     the other runs of the window are measured only where their bounding box comes within the
-    best distance (+ rounding slack).  The answer is the brute force's over the window, ties
+    best distance (+ rounding slack), and are tested only on the sides of the home run whose
+    union box (:func:`_range_boxes`) does.  The answer is the brute force's over the window, ties
     included (the lowest segment index among equal distances).
     """
     s = curve.s_mm
@@ -630,18 +687,34 @@ def _window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: f
         rows = np.arange(len(ids))
         return dist2[rows, j], seg[rows, j], u[rows, j]
 
-    # 1. the run holding the hint
+    # 1. the run holding the hint; then, for each side of it, one box: the union of the boxes of
+    # the window's runs on that side (where it is farther than the best distance, no segment on
+    # that side can do better: the usual case, 2 box tests instead of ~8).  Chunk by chunk, so the
+    # temporaries stay in cache
+    b_first, b_last = first // _BLOCK, last // _BLOCK
+    n_runs = boxes.shape[1]
+    levels = _range_boxes(boxes, int(np.max(b_last - b_first, initial=0)))
     best_d2 = np.empty(len(p))
     best_seg = np.zeros(len(p), np.int64)
     best_u = np.zeros(len(p))
+    left = np.zeros(len(p), bool)  # the runs before the home run must be tested one by one
+    right = np.zeros(len(p), bool)  # ... and those after it
     home = centre // _BLOCK
     chunk = max(1, _CACHE_PAIRS // _BLOCK)
     for lo in range(0, len(p), chunk):
-        ids = np.arange(lo, min(lo + chunk, len(p)))
-        best_d2[ids], best_seg[ids], best_u[ids] = measure(ids, home[ids])
+        sl = slice(lo, min(lo + chunk, len(p)))
+        d2, best_seg[sl], best_u[sl] = measure(np.arange(sl.start, sl.stop), home[sl])
+        best_d2[sl] = d2
+        reach = np.sqrt(d2) + _ROUND_MM
+        h, bf, bl, q = home[sl], b_first[sl], b_last[sl], p[sl]
+        # a point without runs on a side is given a valid one-run range there, and masked out
+        left[sl] = (h > bf) & (_range_box_distance(q, levels, bf, np.maximum(h - 1, bf), n_runs) <= reach)
+        right[sl] = (h < bl) & (_range_box_distance(q, levels, np.minimum(h + 1, bl), bl, n_runs) <= reach)
     best = np.sqrt(best_d2)
-    # 2. the other runs of each window, by bounding box; points sorted by their number of runs
-    b_first, b_last = first // _BLOCK, last // _BLOCK
+    # 2. the runs of the sides whose union box is near, by their own boxes
+    b_first = np.where(left, b_first, home)
+    b_last = np.where(right, b_last, home)
+    # points sorted by their number of runs
     count = b_last - b_first + 1
     order = np.argsort(count, kind="stable")
     order = order[count[order] > 1]
@@ -843,15 +916,23 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
     seg, u = _search(p, reference, s_hint_mm, window_mm, budget_pairs, segment_guess)
     s_v, pos = curve.s_mm, curve.pos_mm
     out_d = np.zeros(len(p))
-    out_s = np.take(s_v, seg) + u * (np.take(s_v, seg + 1) - np.take(s_v, seg))  # the polyline foot
-    out_f = np.take(pos, seg, axis=0)
-    b = np.take(pos, seg + 1, axis=0)
-    on_a = (p[:, 0] == out_f[:, 0]) & (p[:, 1] == out_f[:, 1]) & (p[:, 2] == out_f[:, 2])
-    on_b = ~on_a & (p[:, 0] == b[:, 0]) & (p[:, 1] == b[:, 1]) & (p[:, 2] == b[:, 2])
-    out_s[on_a] = s_v[seg[on_a]]
-    out_s[on_b] = s_v[seg[on_b] + 1]
-    out_f[on_b] = b[on_b]
-    todo = np.flatnonzero(~(on_a | on_b))
+    s_a = np.take(s_v, seg)
+    out_s = s_a + u * (np.take(s_v, seg + 1) - s_a)  # the polyline foot
+    out_f = np.empty((len(p), 3))
+    # points on a vertex: p = a gives w = 0, so u = 0 exactly; p = b gives w = d, so u = (d·d)·(1/d·d)
+    # within an ulp of 1 (or 0 on a point segment): only those are compared coordinate by coordinate
+    maybe = np.flatnonzero((u == 0.0) | (u >= 1.0 - 1e-9))
+    pm, am, bm = (np.take(p, maybe, axis=0), np.take(pos, seg[maybe], axis=0),
+                  np.take(pos, seg[maybe] + 1, axis=0))
+    on_a = (pm[:, 0] == am[:, 0]) & (pm[:, 1] == am[:, 1]) & (pm[:, 2] == am[:, 2])
+    on_b = ~on_a & (pm[:, 0] == bm[:, 0]) & (pm[:, 1] == bm[:, 1]) & (pm[:, 2] == bm[:, 2])
+    at_a, at_b = maybe[on_a], maybe[on_b]
+    out_s[at_a] = s_v[seg[at_a]]
+    out_s[at_b] = s_v[seg[at_b] + 1]
+    out_f[at_a], out_f[at_b] = am[on_a], bm[on_b]
+    on_vertex = np.zeros(len(p), bool)
+    on_vertex[at_a] = on_vertex[at_b] = True
+    todo = np.flatnonzero(~on_vertex)
     everything = todo.size == len(p)
     # chunks of 32k points keep the Newton temporaries in cache (0.26 s -> 0.19 s for 5e5 points)
     chunk = max(1, min(budget_pairs, _NEWTON_CHUNK))
@@ -860,7 +941,7 @@ def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
         q, sg = (p[ids], seg[ids]) if everything else (np.take(p, ids, axis=0), seg[ids])
         s, foot = _newton_refine(curve, q, sg, out_s[ids])
         # the smaller of |C(s) − p| and the two vertex distances (the first of equal ones)
-        a_k, b_k = out_f[ids], b[ids]
+        a_k, b_k = np.take(pos, sg, axis=0), np.take(pos, sg + 1, axis=0)  # per chunk: in cache
         best = _norm2(foot - q)
         d_a, d_b = _norm2(a_k - q), _norm2(b_k - q)
         use_a = d_a < best
