@@ -306,6 +306,16 @@ def _position_at(path: Path):
     return lambda s: path.evaluate(s, 0, sorted_input=True)[0]
 
 
+def _position_any_order(path: Path):
+    """r(s) for any s, (n, 3) mm; a non-decreasing s (the Newton steps of the contour error, in
+    time order) takes the merged lookup (same values, one comparison pass to tell)."""
+    def at(s: np.ndarray) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        ordered = s.ndim == 1 and (s.size < 2 or bool(np.all(s[1:] >= s[:-1])))
+        return path.evaluate(s, 0, sorted_input=ordered)[0]
+    return at
+
+
 #: Exact distances (Er, contour, total) use at most this many IPO samples (evenly strided) on long
 #: runs; the first-order contour error is computed on every sample.
 MAX_EXACT_SAMPLES = 500_000  # = controller.cycles.KEEP_ROWS: long runs keep exactly these rows
@@ -390,7 +400,7 @@ def analyse(prog, path, samples, plan, traj, response, dwell_s, cam=None, stride
     ref_s = path.sample_s(reference_step_mm(path.length_mm))
     ref_pos = path.evaluate(ref_s, 0, sorted_input=True)[0]
     path_curve = Curve.from_samples(ref_s, ref_pos, path.line_at(ref_s, sorted_input=True),
-                                    evaluate=lambda s: path.evaluate(s, 0)[0])
+                                    evaluate=_position_any_order(path))
     points, lines = cam if cam is not None else cam_points(prog, path)
     cam_curve = Curve.from_points(points, lines)
     curvature = (samples.s_mm, samples.curvature, samples.block, samples.line, samples.tangent)
