@@ -15,7 +15,7 @@ contiguous element-wise operations instead of a slow short-axis reduction.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -62,6 +62,9 @@ class AxisBudget:
     a_nominal: np.ndarray
     j_nominal: np.ndarray
     k_any: np.ndarray
+    # what ``range_min_fixed`` derives once per path (whole-path budgets only: ``at`` gives a
+    # budget of its own an empty one)
+    range_cache: dict = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_samples(cls, samples: PathSamples, limits: PlannerLimits) -> "AxisBudget":
@@ -107,6 +110,7 @@ class AxisBudget:
             a_nominal=np.take(self.a_nominal, idx),
             j_nominal=np.take(self.j_nominal, idx),
             k_any=np.take(self.k_any, idx),
+            range_cache={},
         )
 
     def _take(self, idx):
@@ -143,6 +147,50 @@ class AxisBudget:
                     a[curved] = np.minimum(a[curved], cross)
         return a
 
+    def range_min_fixed(self, lo: np.ndarray, hi: np.ndarray, v_mm_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest |s̈| and |s⃛| budget of the fixed split over each sample range [lo_k, hi_k]
+        (hi_k >= lo_k) at speeds up to v_k (K,): mm/s², mm/s³.
+
+        The same numbers as ``accel_mm_s2(idx, v)`` and ``jerk_mm_s3(idx, v, a)`` at every sample
+        ``idx`` of a range (the range's v repeated), reduced by ``np.minimum`` per range, without
+        gathering the samples: the tangent-only terms come from sparse tables of the whole path
+        (``RangeMin``), and only the curved samples of ranges with v > 0 evaluate the cross term
+        (the same expression per sample).  A minimum does not depend on the order of its
+        operands, so splitting it this way gives the same values.  Whole-path budgets only
+        (not one made by ``at``).
+        """
+        lo, hi = np.asarray(lo, dtype=np.int64), np.asarray(hi, dtype=np.int64)
+        v = np.asarray(v_mm_s, dtype=float)
+        cache = self.range_cache
+        if not cache:
+            cache["a"], cache["j"] = RangeMin(self.a_nominal), RangeMin(self.j_nominal)
+            # curved samples before each sample (N + 1,), and |K|, |Q| of the curved ones (3, C)
+            cache["before"] = np.concatenate([[0], np.cumsum(self.k_any)])
+            curved = np.flatnonzero(self.k_any)
+            cache["k"] = np.ascontiguousarray(self.k_abs[:, curved])
+            cache["q"] = np.ascontiguousarray(self.q_abs[:, curved])
+        a, j = cache["a"].query(lo, hi), cache["j"].query(lo, hi)
+        before = cache["before"]
+        c0 = before[lo]  # the curved samples in [lo, hi] are curved[c0 : c0 + cnt]
+        cnt = np.where(v > 0.0, before[hi + 1] - c0, 0)
+        ranges = np.flatnonzero(cnt)
+        if ranges.size:
+            c0, cnt = c0[ranges], cnt[ranges]
+            ends = np.cumsum(cnt)
+            first = ends - cnt
+            pos = np.arange(int(ends[-1])) + np.repeat(c0 - first, cnt)  # positions among the curved
+            kc, qc = np.take(cache["k"], pos, axis=1), np.take(cache["q"], pos, axis=1)
+            vr = v[ranges]
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                # accel_mm_s2's v**3 and 3·v per range, then repeated: the same numbers per sample
+                left = np.maximum(self.centripetal_share * self.j_max_mm_s3 - np.repeat(vr**3, cnt) * qc, 0.0)
+                den = np.repeat(3.0 * vr, cnt) * kc
+                cross = np.full(kc.shape, np.inf)
+                np.divide(left, den, out=cross, where=kc > 0.0)
+                cross = min3(cross)
+            a[ranges] = np.minimum(a[ranges], np.minimum.reduceat(cross, first))
+        return a, j
+
     def jerk_at_speed(self, v_mm_s: np.ndarray):
         """``a -> jerk_mm_s3(None, v, a)`` at fixed speeds v (M,): the speed terms computed once."""
         if not self.adaptive:
@@ -169,6 +217,53 @@ class AxisBudget:
         path = np.maximum(self.j_max_mm_s3 - 3.0 * v * a * k - v**3 * q, 0.0)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             return np.minimum(self.max_path_jerk_mm_s3, min3(np.where(t > 0.0, path / t, np.inf)))
+
+
+class RangeMin:
+    """Minimum of a fixed array x (N,) over index ranges, by a sparse table.
+
+    Level k holds the minimum of every window of 2^k samples, so a range of L <= 2^LEVELS - 1
+    samples is the minimum of two overlapping windows (two lookups, no reduction); longer ranges
+    (rare: the phases of a piece span a few samples) are reduced with ``np.minimum.reduceat``.
+    The minimum is exact, so any split of a range gives the same value as reducing it whole.
+    """
+
+    LEVELS = 4  # windows of 1, 2, 4, 8 samples: ranges of up to 15 samples in two lookups
+    _LOG2 = np.array([0, 0, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 3, 3, 3, 3], dtype=np.int64)  # floor(log2 L)
+
+    def __init__(self, x: np.ndarray):
+        self.x = np.asarray(x, dtype=float)
+        n = self.x.size
+        table = np.full((self.LEVELS, n), np.inf)  # windows running past the end: never looked up
+        table[0] = self.x
+        for k in range(1, self.LEVELS):
+            h = 1 << (k - 1)
+            if h < n:
+                np.minimum(table[k - 1, :n - h], table[k - 1, h:], out=table[k, :n - h])
+        self.flat, self.n = table.ravel(), n
+
+    def query(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """min x[lo_k .. hi_k] per range (K,), for 0 <= lo_k <= hi_k < N."""
+        span = hi - lo + 1
+        top = (1 << self.LEVELS) - 1
+        k = self._LOG2[np.minimum(span, top)]
+        base = k * self.n
+        out = np.minimum(self.flat[base + lo], self.flat[base + hi + 1 - (1 << k)])
+        long = np.flatnonzero(span > top)
+        if long.size:
+            out[long] = _range_min(self.x, lo[long], hi[long])
+        return out
+
+
+def _range_min(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Minimum of x (N,) over each inclusive index range [lo_k, hi_k] (hi_k >= lo_k, any order)."""
+    idx = np.empty(2 * lo.size, dtype=np.int64)
+    idx[0::2], idx[1::2] = lo, hi + 1
+    # reduceat needs every index inside the array, and reduces the last one to the array's end:
+    # end the array just after the highest range (a view) or, at the path's end, one inf later
+    top = int(np.max(hi)) + 1
+    x = x[:top + 1] if top < x.size else np.append(x, np.inf)
+    return np.minimum.reduceat(x, idx)[0::2]
 
 
 class _FixedAt:

@@ -105,15 +105,12 @@ class Ruckig1D:
             prof.v[rows], prof.a[rows] = out_v, out_a
 
 
-def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, pieces: np.ndarray,
-                   active: np.ndarray):
-    """Samples covering each active phase of ``prof``'s rows, the pieces ``pieces`` (bracketing
-    samples included).
+def _phase_ranges(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, pieces: np.ndarray):
+    """Sample index ranges covering each phase of ``prof``'s rows, the pieces ``pieces``
+    (bracketing samples included).
 
-    ``active`` (r, 7) marks the phases that accelerate or jerk (a cruise needs no budget).
-    Returns (idx, None, first, counts): sample indices (T,), where each phase's run (phases in
-    row-major (r, 7) order) starts in ``idx`` and its length (r·7,); per-phase values reach the
-    samples with ``np.repeat(values, counts)``.
+    Returns lo, hi (r·7,), phases in row-major (r, 7) order: phase k of row i covers samples
+    lo[7i + k] .. hi[7i + k] (hi >= lo).
     """
     s = vl.s_mm
     c_lo = chain[pieces]
@@ -135,11 +132,48 @@ def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, piece
         left = right - (s[np.maximum(right - 1, 0)] == bounds)
         lo = np.maximum(right[:, :7] - 1, 0).ravel()
         hi = np.maximum(np.minimum(left[:, 1:], s.size - 1).ravel(), lo)
+    return lo, hi
+
+
+def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, pieces: np.ndarray,
+                   active: np.ndarray):
+    """Samples covering each active phase of ``prof``'s rows, the pieces ``pieces`` (bracketing
+    samples included: ``_phase_ranges``).
+
+    ``active`` (r, 7) marks the phases that accelerate or jerk (a cruise needs no budget).
+    Returns (idx, None, first, counts): sample indices (T,), where each phase's run (phases in
+    row-major (r, 7) order) starts in ``idx`` and its length (r·7,); per-phase values reach the
+    samples with ``np.repeat(values, counts)``.
+    """
+    lo, hi = _phase_ranges(vl, chain, prof, pieces)
     counts = np.where(active.ravel(), hi - lo + 1, 0)
     ends = np.cumsum(counts)
     first = np.concatenate([[0], ends[:-1]])
     idx = np.arange(int(ends[-1]) if ends.size else 0) + np.repeat(lo - first, counts)
     return idx, None, first, counts
+
+
+def _ranges_fast(budget: AxisBudget) -> bool:
+    """True if the phase budgets can be reduced over sample ranges (``_phase_limits_fixed``):
+    the fixed split, on a whole-path budget."""
+    return not budget.adaptive and isinstance(budget, AxisBudget)
+
+
+def _phase_limits_fixed(budget: AxisBudget, vl: VelocityLimit, chain: np.ndarray, prof: PieceTable,
+                        pieces: np.ndarray, active: np.ndarray, v_top: np.ndarray):
+    """Fixed split: the lowest acceleration and jerk budget over each active phase (r, 7), mm/s²
+    and mm/s³ (inf for the others), at the phase's top speed ``v_top`` (r, 7).
+
+    The same numbers as ``_phase_budget`` on ``_phase_samples`` (and the jerk budget reduced
+    likewise), reduced over the phases' sample ranges in place (``AxisBudget.range_min_fixed``)
+    instead of over gathered samples.
+    """
+    lo, hi = _phase_ranges(vl, chain, prof, pieces)
+    act = np.flatnonzero(active.ravel())
+    a_lim, j_lim = np.full(active.size, np.inf), np.full(active.size, np.inf)
+    if act.size:
+        a_lim[act], j_lim[act] = budget.range_min_fixed(lo[act], hi[act], v_top.ravel()[act])
+    return a_lim.reshape(active.shape), j_lim.reshape(active.shape)
 
 
 def _sel(prof: PieceTable, rows) -> np.ndarray:
@@ -205,10 +239,14 @@ def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray, t
     """True per row of ``prof`` (the pieces ``pieces``) if every phase keeps the axes within
     limits at the speeds it really has (and, with ``top``, each row's top speed)."""
     v_top, up, down, jerk, live = _phase_use(prof, cols)
-    samples = _phase_samples(vl, chain, prof, pieces, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
-    local = budget.at(samples[0])
-    a_lim = _phase_budget(local, samples, v_top)
-    j_lim = _phase_budget(local, samples, v_top, np.maximum(up, down))
+    active = (up > 0.0) | (down > 0.0) | (jerk > 0.0)
+    if _ranges_fast(budget):
+        a_lim, j_lim = _phase_limits_fixed(budget, vl, chain, prof, pieces, active, v_top)
+    else:
+        samples = _phase_samples(vl, chain, prof, pieces, active)
+        local = budget.at(samples[0])
+        a_lim = _phase_budget(local, samples, v_top)
+        j_lim = _phase_budget(local, samples, v_top, np.maximum(up, down))
     tol = 1.0 + 1e-9
     ok = ~live | ((up <= a_lim * tol) & (down <= a_lim * tol) & (jerk <= j_lim * tol))
     fit = np.all(ok, axis=1) & _monotone(prof, None, cols)
@@ -468,9 +506,13 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     every = np.arange(rows.size)
     loc_cols = solve_piece(ruck, loc, every, d_r, v0_r, v1_r, vmax_r, a0, a0, j0)
     v_top, up, down, jerk, live = _phase_use(loc, loc_cols)
-    samples = _phase_samples(vl, chain, loc, rows, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
-    local = budget.at(samples[0])
-    a_lim = _phase_budget(local, samples, v_top)
+    active = (up > 0.0) | (down > 0.0) | (jerk > 0.0)
+    if _ranges_fast(budget):  # the fixed split's jerk budget depends on neither v nor s̈: once
+        a_lim, j_fixed = _phase_limits_fixed(budget, vl, chain, loc, rows, active, v_top)
+    else:
+        samples = _phase_samples(vl, chain, loc, rows, active)
+        local = budget.at(samples[0])
+        a_lim = _phase_budget(local, samples, v_top)
     a_up = np.min(np.where(up > 0.0, a_lim, np.inf), axis=1)
     a_dn = np.min(np.where(down > 0.0, a_lim, np.inf), axis=1)
     a_up = np.where(np.isfinite(a_up), np.maximum(a_up, a0), a0)
@@ -478,11 +520,12 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     best = loc.t.sum(axis=1)
     loc_top = np.max(v_top, axis=1)
     # only the adaptive split makes the jerk budget depend on the acceleration used
-    _, _, first, counts = samples
     if budget.adaptive:
+        _, _, first, counts = samples
         jerk_at = local.jerk_at_speed(np.repeat(v_top.ravel(), counts))  # the jerk budget at each sample's speed
         row_counts = counts.reshape(-1, 7).sum(axis=1)
-    else:  # the fixed split's jerk budget depends on neither v nor s̈: reduce it once
+    elif not _ranges_fast(budget):  # the fixed split's jerk budget depends on neither v nor s̈: reduce it once
+        _, _, first, counts = samples
         j_fixed = _reduce_phases(local.jerk_mm_s3(None, None, None), first, counts, v_top.shape)
     for step in _ACCEL_STEPS if budget.adaptive else (1.0,):
         cu, cd = a0 + step * (a_up - a0), a0 + step * (a_dn - a0)

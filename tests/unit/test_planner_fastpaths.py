@@ -1,0 +1,113 @@
+"""SOFT planner fast paths: the same numbers, bit for bit, as the straightforward code they replace."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import controller.planner.pieces as pieces
+from controller.planner import PlannerLimits, Profile, plan_feed
+from controller.planner.analytic import AnalyticPath, Helix, Line
+from controller.planner.budget import AxisBudget, RangeMin
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "planner"
+
+LIM = PlannerLimits(v_max_mm_s=(500.0,) * 3, a_max_mm_s2=(3000.0,) * 3, j_max_mm_s3=(50000.0,) * 3,
+                    max_path_jerk_mm_s3=40000.0, curv_effect_on_path_accel=0.7, lookahead_blocks=100,
+                    chord_tolerance_mm=0.001, ipo_cycle_s=0.001, max_accel_ovl_factor=1.2)
+
+PLAN_FIELDS = ("t0_s", "s0_mm", "v0_mm_s", "a0_mm_s2", "j_mm_s3", "piece_duration_s")
+
+
+def _random_ranges(rng, n, k, long_share=0.1):
+    """k ranges [lo, hi] in [0, n): mostly short, some long, some at both ends of the array."""
+    span = np.where(rng.random(k) < long_share, rng.integers(16, 16 + n, k), rng.integers(1, 16, k))
+    lo = rng.integers(0, n, k)
+    lo[:3] = [0, n - 1, max(n - 5, 0)]
+    hi = np.minimum(lo + span - 1, n - 1)
+    return lo, hi
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 8, 9, 1000])
+def test_range_min_matches_reduce(n):
+    rng = np.random.default_rng(n)
+    x = rng.random(n)
+    x[rng.random(n) < 0.1] = np.inf
+    lo, hi = _random_ranges(rng, n, 500)
+    got = RangeMin(x).query(lo, hi)
+    want = np.array([np.min(x[a:b + 1]) for a, b in zip(lo, hi)])
+    assert np.array_equal(got, want)
+
+
+def test_range_min_propagates_nan():
+    x = np.arange(40.0)
+    x[20] = np.nan
+    lo, hi = np.array([0, 19, 21, 0, 20]), np.array([19, 20, 39, 39, 20])
+    got = RangeMin(x).query(lo, hi)
+    assert np.array_equal(got[[0, 2]], [0.0, 21.0]) and np.all(np.isnan(got[[1, 3, 4]]))
+
+
+def _budget(n, seed, curved_share=0.3):
+    rng = np.random.default_rng(seed)
+    tangent = rng.normal(size=(n, 3))
+    tangent /= np.linalg.norm(tangent, axis=1)[:, None]
+    curvature = rng.normal(size=(n, 3)) * (rng.random((n, 1)) < curved_share)
+    curvature[rng.random((n, 3)) < 0.2] = 0.0  # single axes without curvature
+    dcurvature = rng.normal(size=(n, 3)) * 10.0 * (rng.random((n, 1)) < 0.5)
+    return AxisBudget.from_arrays(tangent, curvature, dcurvature, replace(LIM, accel_split="fixed"))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_range_min_fixed_matches_the_gathered_budget(seed):
+    """``range_min_fixed`` = ``accel_mm_s2``/``jerk_mm_s3`` at every sample of a range, reduced."""
+    n = 3000
+    budget = _budget(n, seed)
+    rng = np.random.default_rng(seed + 10)
+    lo, hi = _random_ranges(rng, n, 2000)
+    v = rng.random(lo.size) * 300.0
+    v[rng.random(lo.size) < 0.1] = 0.0  # a phase at rest has no cross term
+    counts = hi - lo + 1
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    idx = np.arange(counts.sum()) + np.repeat(lo - first, counts)
+    v_s = np.repeat(v, counts)
+    want_a = np.minimum.reduceat(budget.accel_mm_s2(idx, v_s), first)
+    want_j = np.minimum.reduceat(budget.jerk_mm_s3(idx, v_s, v_s), first)
+    got_a, got_j = budget.range_min_fixed(lo, hi, v)
+    assert np.array_equal(got_a, want_a) and np.array_equal(got_j, want_j)
+    local = budget.at(idx)  # the gathered budget the SOFT planner used
+    assert np.array_equal(np.minimum.reduceat(local.accel_mm_s2(None, v_s), first), want_a)
+    # a budget made by ``at`` has an empty cache of its own (its indices are not the path's)
+    sub = replace(budget, adaptive=True).at(idx)
+    assert budget.range_cache and sub.range_cache == {} and sub.range_cache is not budget.range_cache
+
+
+def _program_samples(name):
+    from controller.nc import read_program
+    from controller.path import PathSettings, build_path
+    from controller.simulate import path_samples
+    from machine_models import load_machine
+
+    machine = load_machine("kx10", ["controller.ipo_cycle_s=0.001"])
+    path = build_path(read_program(DATA / name).blocks, PathSettings.from_machine(machine))
+    return path_samples(path, machine), PlannerLimits.from_machine(machine)
+
+
+def _analytic_samples():
+    path = AnalyticPath([Line((0, 0, 0), (20.0, 0.0, 0.0)), Helix((20.0, 5.0, 0.0), 5.0, -np.pi / 2, 3 * np.pi),
+                         Line((20.0, 10.0, 0.0), (0.0, 10.0, 2.0))])
+    return path.samples(400.0, ds_mm=0.05, block_mm=0.3), LIM
+
+
+@pytest.mark.parametrize("case", ["analytic", "testpiece"])
+def test_plan_with_fast_paths_is_bitwise_the_plain_one(case, monkeypatch):
+    """The SOFT plan (fixed split) with the range-reduced phase budgets equals the plan with the
+    phase budgets over gathered samples, array for array."""
+    samples, limits = _analytic_samples() if case == "analytic" else _program_samples("testpiece_bspline_comp005.mpf")
+    limits = replace(limits, accel_split="fixed")
+    fast = plan_feed(samples, limits, Profile.SOFT)
+    monkeypatch.setattr(pieces, "_ranges_fast", lambda budget: False)
+    plain = plan_feed(samples, limits, Profile.SOFT)
+    assert fast.t0_s.size > 10
+    for f in PLAN_FIELDS:
+        assert np.array_equal(getattr(fast, f), getattr(plain, f)), f
