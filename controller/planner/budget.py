@@ -32,6 +32,20 @@ def max3(x: np.ndarray) -> np.ndarray:
     return np.maximum(np.maximum(x[0], x[1]), x[2])
 
 
+def transposed(x: np.ndarray, block_rows: int = 2048) -> np.ndarray:
+    """A C-contiguous copy of the transpose of a 2-D array (m, w) -> (w, m).
+
+    Copied in blocks of ``block_rows`` rows: a plain transposing copy of a tall array writes
+    each output row across the whole array (a cache miss per element); a block's source and
+    target stay in cache (measured 3-4x faster on (121k, 38)).  The same values, just moved.
+    """
+    m = x.shape[0]
+    out = np.empty((x.shape[1], m), dtype=x.dtype)
+    for i in range(0, m, block_rows):
+        out[:, i:i + block_rows] = x[i:i + block_rows].T
+    return out
+
+
 def which3(x: np.ndarray, best: np.ndarray) -> np.ndarray:
     """Axis index (0, 1, 2) where the (3, M) array ``x`` equals ``best`` (M,)."""
     return np.where(x[0] == best, 0, np.where(x[1] == best, 1, 2)).astype(np.int8)

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 import ruckig
 
-from controller.planner.budget import AxisBudget
+from controller.planner.budget import AxisBudget, transposed
 from controller.planner.types import PlannerInternalError, VelocityLimit
 
 
@@ -55,7 +55,7 @@ class PieceTable:
     def axis_major(self, cols: np.ndarray | None = None) -> np.ndarray:
         """The whole buffer as (38, m), contiguous per column (``cols`` if given: the block
         ``solve_piece`` returned for this table)."""
-        return cols if cols is not None else np.ascontiguousarray(self.buf.T)
+        return cols if cols is not None else transposed(self.buf)
 
     def rows(self, rows: np.ndarray) -> "PieceTable":
         """A copy of rows ``rows`` as a table of its own."""
@@ -184,7 +184,7 @@ def _sel(prof: PieceTable, rows) -> np.ndarray:
 def phase_top_speed(prof: PieceTable, rows: np.ndarray | None = None) -> np.ndarray:
     """Top speed of each phase (r, 7) of pieces ``rows`` (an acceleration zero inside counts);
     every row for ``rows = None``."""
-    b = prof.axis_major() if rows is None else np.ascontiguousarray(_sel(prof, rows).T)
+    b = prof.axis_major() if rows is None else transposed(_sel(prof, rows))
     return _top_speed(b[0:7], b[7:14], b[22:29], b[23:30], b[30:37]).T  # on contiguous (7, r) columns
 
 
@@ -331,17 +331,41 @@ def _peak_distance(v0, v1, du, dd, a_up, a_down, j):
 
 def _peak_distance_k(v0, v1, du, dd, j, a_up, a_down, a_up2, a_down2, a_up_j, a_down_j, inv_up, inv_down):
     """``_peak_distance`` with the terms that depend on the limits alone passed in (a_up²,
-    a_down², a_up/j, a_down/j, 1/a_up, 1/a_down): the same expressions, the same numbers."""
+    a_down², a_up/j, a_down/j, 1/a_up, 1/a_down): the same expressions, the same numbers.
+
+    Evaluated in place where it can be (``peak_changes`` calls it in every Newton iteration):
+    each operation is the one ``_peak_distance`` does, in the same order (a product's operand
+    order does not change its value).
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
         du_j, dd_j = du * j, dd * j
         short_up, short_dn = du_j <= a_up2, dd_j <= a_down2
-        t_up = np.where(short_up, 2.0 * np.sqrt(du / j), du / a_up + a_up_j)
-        t_dn = np.where(short_dn, 2.0 * np.sqrt(dd / j), dd / a_down + a_down_j)
-        dt_up = np.where(short_up, 1.0 / np.sqrt(du_j), inv_up)
-        dt_dn = np.where(short_dn, 1.0 / np.sqrt(dd_j), inv_down)
-    up_mean, dn_mean = v0 + 0.5 * du, v1 + 0.5 * dd
-    dist = up_mean * t_up + dn_mean * t_dn
-    slope = 0.5 * (t_up + t_dn) + up_mean * dt_up + dn_mean * dt_dn
+        t_up, t_dn = du / a_up, dd / a_down
+        t_up += a_up_j  # du / a_up + a_up / j
+        t_dn += a_down_j
+        root = np.divide(du, j)
+        np.sqrt(root, out=root)
+        root *= 2.0  # 2 sqrt(du / j)
+        np.copyto(t_up, root, where=short_up)
+        np.divide(dd, j, out=root)
+        np.sqrt(root, out=root)
+        root *= 2.0
+        np.copyto(t_dn, root, where=short_dn)
+        np.sqrt(du_j, out=du_j)
+        np.divide(1.0, du_j, out=du_j)  # 1 / sqrt(du j)
+        dt_up = np.where(short_up, du_j, inv_up)
+        np.sqrt(dd_j, out=dd_j)
+        np.divide(1.0, dd_j, out=dd_j)
+        dt_dn = np.where(short_dn, dd_j, inv_down)
+    up_mean, dn_mean = 0.5 * du, 0.5 * dd
+    up_mean += v0  # v0 + 0.5 du
+    dn_mean += v1
+    dist = up_mean * t_up
+    dist += np.multiply(dn_mean, t_dn, out=root)  # up_mean t_up + dn_mean t_dn
+    slope = np.add(t_up, t_dn, out=t_up)
+    slope *= 0.5
+    slope += np.multiply(up_mean, dt_up, out=dt_up)
+    slope += np.multiply(dn_mean, dt_dn, out=dt_dn)  # 0.5 (t_up + t_dn) + up_mean dt_up + dn_mean dt_dn
     return dist, slope
 
 
@@ -399,6 +423,7 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
         if n_going == 0:
             break
         if n_going < 0.75 * going.size:
+            y_t[live] = yl  # the rows leaving keep their last y (written back only here and at the end)
             live, f, fp, yl, y_lo, y_hi = live[going], f[going], fp[going], yl[going], y_lo[going], y_hi[going]
             c = [x[going] for x in c]
             act = None
@@ -409,7 +434,7 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
             inside = (step > y_lo) & (step < y_hi)
             y_new = np.where(inside, step, 0.5 * (y_lo + y_hi))
         yl = y_new if act is None else np.where(act, y_new, yl)
-        y_t[live] = yl
+    y_t[live] = yl
     du, dd = np.array(du), np.array(dd)
     du[todo], dd[todo] = _peak_changes(w0, w1, y_t)
     return du, dd
@@ -613,7 +638,7 @@ def _cubic_time(p0, v0, a0, j, t_end, target, start=None):
 def _monotone(prof: PieceTable, rows: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
     """Per piece: never reverses (v >= 0) and ends at its target distance."""
     # axis-major: contiguous (7, r) phase columns
-    b = prof.axis_major(cols) if rows is None else np.ascontiguousarray(_sel(prof, rows).T)
+    b = prof.axis_major(cols) if rows is None else transposed(_sel(prof, rows))
     t, j = b[0:7], b[7:14]
     v0, a0 = b[22:29], b[30:37]
     with np.errstate(divide="ignore", invalid="ignore"):

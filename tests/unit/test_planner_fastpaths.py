@@ -9,7 +9,7 @@ import pytest
 import controller.planner.pieces as pieces
 from controller.planner import PlannerLimits, Profile, plan_feed
 from controller.planner.analytic import AnalyticPath, Helix, Line
-from controller.planner.budget import AxisBudget, RangeMin
+from controller.planner.budget import AxisBudget, RangeMin, transposed
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "planner"
 
@@ -111,3 +111,11 @@ def test_plan_with_fast_paths_is_bitwise_the_plain_one(case, monkeypatch):
     assert fast.t0_s.size > 10
     for f in PLAN_FIELDS:
         assert np.array_equal(getattr(fast, f), getattr(plain, f)), f
+
+
+@pytest.mark.parametrize("shape", [(0, 38), (1, 38), (2047, 5), (2048, 38), (5000, 38), (7, 3)])
+def test_transposed_is_the_contiguous_transpose(shape):
+    x = np.random.default_rng(0).random(shape)
+    got = transposed(x)
+    assert got.flags["C_CONTIGUOUS"] and np.array_equal(got, x.T)
+    assert np.array_equal(transposed(x, block_rows=3), x.T)
