@@ -177,13 +177,13 @@ class AxisBudget:
         v = np.asarray(v_mm_s, dtype=float)
         cache = self.range_cache
         if not cache:
-            cache["a"], cache["j"] = RangeMin(self.a_nominal), RangeMin(self.j_nominal)
+            cache["aj"] = RangeMin(self.a_nominal, self.j_nominal)
             # curved samples before each sample (N + 1,), and |K|, |Q| of the curved ones (3, C)
             cache["before"] = np.concatenate([[0], np.cumsum(self.k_any)])
             curved = np.flatnonzero(self.k_any)
             cache["k"] = np.ascontiguousarray(self.k_abs[:, curved])
             cache["q"] = np.ascontiguousarray(self.q_abs[:, curved])
-        a, j = cache["a"].query(lo, hi), cache["j"].query(lo, hi)
+        a, j = cache["aj"].query(lo, hi)
         before = cache["before"]
         c0 = before[lo]  # the curved samples in [lo, hi] are curved[c0 : c0 + cnt]
         cnt = np.where(v > 0.0, before[hi + 1] - c0, 0)
@@ -234,38 +234,42 @@ class AxisBudget:
 
 
 class RangeMin:
-    """Minimum of a fixed array x (N,) over index ranges, by a sparse table.
+    """Minimum of fixed arrays x_c (N,) over index ranges, by a sparse table.
 
     Level k holds the minimum of every window of 2^k samples, so a range of L <= 2^LEVELS - 1
     samples is the minimum of two overlapping windows (two lookups, no reduction); longer ranges
     (rare: the phases of a piece span a few samples) are reduced with ``np.minimum.reduceat``.
     The minimum is exact, so any split of a range gives the same value as reducing it whole.
+    The arrays share the table ((LEVELS·N, C), a sample's C values side by side): one gather
+    per lookup serves all of them.
     """
 
     LEVELS = 4  # windows of 1, 2, 4, 8 samples: ranges of up to 15 samples in two lookups
     _LOG2 = np.array([0, 0, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 3, 3, 3, 3], dtype=np.int64)  # floor(log2 L)
 
-    def __init__(self, x: np.ndarray):
-        self.x = np.asarray(x, dtype=float)
-        n = self.x.size
-        table = np.full((self.LEVELS, n), np.inf)  # windows running past the end: never looked up
-        table[0] = self.x
+    def __init__(self, *xs: np.ndarray):
+        self.xs = [np.asarray(x, dtype=float) for x in xs]
+        n = self.xs[0].size
+        table = np.full((self.LEVELS, n, len(xs)), np.inf)  # windows running past the end: never looked up
+        table[0] = np.stack(self.xs, axis=1)
         for k in range(1, self.LEVELS):
             h = 1 << (k - 1)
             if h < n:
                 np.minimum(table[k - 1, :n - h], table[k - 1, h:], out=table[k, :n - h])
-        self.flat, self.n = table.ravel(), n
+        self.table, self.n = table.reshape(self.LEVELS * n, len(xs)), n
 
-    def query(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """min x[lo_k .. hi_k] per range (K,), for 0 <= lo_k <= hi_k < N."""
+    def query(self, lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
+        """[min x_c[lo_k .. hi_k] per range (K,) for each array], for 0 <= lo_k <= hi_k < N."""
         span = hi - lo + 1
         top = (1 << self.LEVELS) - 1
         k = self._LOG2[np.minimum(span, top)]
         base = k * self.n
-        out = np.minimum(self.flat[base + lo], self.flat[base + hi + 1 - (1 << k)])
+        both = np.minimum(np.take(self.table, base + lo, axis=0), np.take(self.table, base + hi + 1 - (1 << k), axis=0))
+        out = [np.ascontiguousarray(both[:, c]) for c in range(len(self.xs))]
         long = np.flatnonzero(span > top)
         if long.size:
-            out[long] = _range_min(self.x, lo[long], hi[long])
+            for o, x in zip(out, self.xs):
+                o[long] = _range_min(x, lo[long], hi[long])
         return out
 
 

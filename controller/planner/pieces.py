@@ -117,15 +117,18 @@ def _phase_ranges(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, pieces
     s_lo, s_hi = s[c_lo][:, None], s[chain[pieces + 1]][:, None]
     p = prof.p
     if np.all(p[:, 0] == 0.0):  # phase 0 starts at the chain point itself: no search for it
-        bounds = np.clip(s_lo + p[:, 1:], s_lo, s_hi)  # phase k runs to bounds[:, k]
+        bounds = s_lo + p[:, 1:]
+        np.maximum(bounds, s_lo, out=bounds)  # np.clip(bounds, s_lo, s_hi): phase k runs to bounds[:, k]
+        np.minimum(bounds, s_hi, out=bounds)
         right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
+        # s[c_lo] <= bound <= s[c_hi], so c_lo + 1 <= right <= c_hi + 1: right - 1 is a sample
         # side="left" from side="right": one less where the bound is a sample (s strictly increases)
-        left = right - (s[np.maximum(right - 1, 0)] == bounds)
+        left = right - (s[right - 1] == bounds)
         lo = np.empty(right.shape, dtype=right.dtype)
         lo[:, 0] = c_lo  # searchsorted(s, s[c], "right") - 1
-        lo[:, 1:] = np.maximum(right[:, :6] - 1, 0)
+        lo[:, 1:] = right[:, :6] - 1
         lo = lo.ravel()
-        hi = np.maximum(np.minimum(left, s.size - 1).ravel(), lo)
+        hi = np.maximum(np.minimum(left, s.size - 1).ravel(), lo)  # (a NaN bound searches to N)
     else:
         bounds = np.clip(s_lo + p, s_lo, s_hi)  # phase k runs from bounds[:, k] to bounds[:, k + 1]
         right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
@@ -159,21 +162,55 @@ def _ranges_fast(budget: AxisBudget) -> bool:
     return not budget.adaptive and isinstance(budget, AxisBudget)
 
 
+def _phase_ranges_axis_major(vl: VelocityLimit, chain: np.ndarray, cols: np.ndarray, pieces: np.ndarray):
+    """``_phase_ranges`` of a table given axis-major (``PieceTable.axis_major``, (38, r)), as
+    phase-major (7, r) arrays lo, hi (the same values: lo[k, i] is row i's phase k).
+
+    Phase-major, the per-phase values (7, r) stay contiguous per phase, and the reductions over
+    a row's seven phases become element-wise operations on seven contiguous rows.
+    """
+    s = vl.s_mm
+    c_lo = chain[pieces]
+    s_lo, s_hi = s[c_lo], s[chain[pieces + 1]]
+    p = cols[14:22]  # (8, r): the phase boundaries' positions
+    if np.all(p[0] == 0.0):  # phase 0 starts at the chain point itself: no search for it
+        bounds = p[1:] + s_lo
+        np.maximum(bounds, s_lo, out=bounds)  # np.clip(bounds, s_lo, s_hi): phase k runs to bounds[k]
+        np.minimum(bounds, s_hi, out=bounds)
+        right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
+        # s[c_lo] <= bound, so right >= c_lo + 1 (a NaN bound searches to N): right - 1 is a sample;
+        # side="left" from side="right": one less where the bound is a sample (s strictly increases)
+        left = right - (s[right - 1] == bounds)
+        lo = np.empty(right.shape, dtype=right.dtype)
+        lo[0] = c_lo  # searchsorted(s, s[c], "right") - 1
+        lo[1:] = right[:6] - 1
+        hi = np.maximum(np.minimum(left, s.size - 1), lo)
+    else:
+        bounds = np.clip(p + s_lo, s_lo, s_hi)  # phase k runs from bounds[k] to bounds[k + 1]
+        right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
+        left = right - (s[np.maximum(right - 1, 0)] == bounds)
+        lo = np.maximum(right[:7] - 1, 0)
+        hi = np.maximum(np.minimum(left[1:], s.size - 1), lo)
+    return lo, hi
+
+
 def _phase_limits_fixed(budget: AxisBudget, vl: VelocityLimit, chain: np.ndarray, prof: PieceTable,
-                        pieces: np.ndarray, active: np.ndarray, v_top: np.ndarray):
+                        pieces: np.ndarray, active: np.ndarray, v_top: np.ndarray, cols: np.ndarray | None = None):
     """Fixed split: the lowest acceleration and jerk budget over each active phase (r, 7), mm/s²
     and mm/s³ (inf for the others), at the phase's top speed ``v_top`` (r, 7).
 
     The same numbers as ``_phase_budget`` on ``_phase_samples`` (and the jerk budget reduced
     likewise), reduced over the phases' sample ranges in place (``AxisBudget.range_min_fixed``)
-    instead of over gathered samples.
+    instead of over gathered samples.  Computed phase-major: the results are (r, 7) views of
+    contiguous (7, r) arrays, like ``_phase_use``'s (``cols``: the table axis-major, if made).
     """
-    lo, hi = _phase_ranges(vl, chain, prof, pieces)
-    act = np.flatnonzero(active.ravel())
-    a_lim, j_lim = np.full(active.size, np.inf), np.full(active.size, np.inf)
+    lo, hi = _phase_ranges_axis_major(vl, chain, prof.axis_major(cols), pieces)
+    act = np.flatnonzero(np.ascontiguousarray(active.T).ravel())
+    a_lim, j_lim = np.full(lo.size, np.inf), np.full(lo.size, np.inf)
     if act.size:
-        a_lim[act], j_lim[act] = budget.range_min_fixed(lo[act], hi[act], v_top.ravel()[act])
-    return a_lim.reshape(active.shape), j_lim.reshape(active.shape)
+        a_lim[act], j_lim[act] = budget.range_min_fixed(lo.ravel()[act], hi.ravel()[act],
+                                                        np.ascontiguousarray(v_top.T).ravel()[act])
+    return a_lim.reshape(lo.shape).T, j_lim.reshape(lo.shape).T
 
 
 def _sel(prof: PieceTable, rows) -> np.ndarray:
@@ -241,7 +278,7 @@ def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray, t
     v_top, up, down, jerk, live = _phase_use(prof, cols)
     active = (up > 0.0) | (down > 0.0) | (jerk > 0.0)
     if _ranges_fast(budget):
-        a_lim, j_lim = _phase_limits_fixed(budget, vl, chain, prof, pieces, active, v_top)
+        a_lim, j_lim = _phase_limits_fixed(budget, vl, chain, prof, pieces, active, v_top, cols)
     else:
         samples = _phase_samples(vl, chain, prof, pieces, active)
         local = budget.at(samples[0])
@@ -410,12 +447,13 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
     for _ in range(iterations):
         c_dist, c_w0, c_w1, c_jj, c_tol, gap, rising = c[:7]
         y2 = yl * yl
-        cu, cd = np.where(rising, y2 + gap, y2), np.where(rising, y2, y2 + gap)
+        y2_gap = y2 + gap
+        cu, cd = np.where(rising, y2_gap, y2), np.where(rising, y2, y2_gap)
         f, fp = _peak_distance_k(c_w0, c_w1, cu, cd, c_jj, *c[7:])
-        f = f - c_dist
+        f -= c_dist
         below = f <= 0.0
-        y_lo = np.where(below, yl, y_lo)
-        y_hi = np.where(below, y_hi, yl)
+        np.copyto(y_lo, yl, where=below)  # the bracket's own arrays (never shared): in place
+        np.copyto(y_hi, yl, where=~below)
         going = (np.abs(f) > c_tol) & (y_hi - y_lo > 1e-15 * y_hi)
         if act is not None:
             going &= act
@@ -424,8 +462,9 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
             break
         if n_going < 0.75 * going.size:
             y_t[live] = yl  # the rows leaving keep their last y (written back only here and at the end)
-            live, f, fp, yl, y_lo, y_hi = live[going], f[going], fp[going], yl[going], y_lo[going], y_hi[going]
-            c = [x[going] for x in c]
+            keep = np.flatnonzero(going)  # one search for the 21 arrays
+            live, f, fp, yl, y_lo, y_hi = (np.take(x, keep) for x in (live, f, fp, yl, y_lo, y_hi))
+            c = [np.take(x, keep) for x in c]
             act = None
         elif n_going < going.size:
             act = going
@@ -533,7 +572,7 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     v_top, up, down, jerk, live = _phase_use(loc, loc_cols)
     active = (up > 0.0) | (down > 0.0) | (jerk > 0.0)
     if _ranges_fast(budget):  # the fixed split's jerk budget depends on neither v nor s̈: once
-        a_lim, j_fixed = _phase_limits_fixed(budget, vl, chain, loc, rows, active, v_top)
+        a_lim, j_fixed = _phase_limits_fixed(budget, vl, chain, loc, rows, active, v_top, loc_cols)
     else:
         samples = _phase_samples(vl, chain, loc, rows, active)
         local = budget.at(samples[0])
@@ -621,8 +660,9 @@ def _cubic_time(p0, v0, a0, j, t_end, target, start=None):
         if not np.any(going):
             break
         if not np.all(going):
-            live, tl, f = live[going], tl[going], f[going]
-            c = [x[going] for x in c]
+            keep = np.flatnonzero(going)  # one search for the 11 arrays
+            live, tl, f = np.take(live, keep), np.take(tl, keep), np.take(f, keep)
+            c = [np.take(x, keep) for x in c]
             p0l, v0l, a0l, jl, tg, tol, lo, hi = c
         lo = np.where(f <= 0.0, tl, lo)
         hi = np.where(f >= 0.0, tl, hi)

@@ -35,16 +35,19 @@ def test_range_min_matches_reduce(n):
     x = rng.random(n)
     x[rng.random(n) < 0.1] = np.inf
     lo, hi = _random_ranges(rng, n, 500)
-    got = RangeMin(x).query(lo, hi)
+    (got,) = RangeMin(x).query(lo, hi)
     want = np.array([np.min(x[a:b + 1]) for a, b in zip(lo, hi)])
     assert np.array_equal(got, want)
+    got_x, got_y = RangeMin(x, -x).query(lo, hi)  # two arrays in one table
+    assert np.array_equal(got_x, want)
+    assert np.array_equal(got_y, [np.min(-x[a:b + 1]) for a, b in zip(lo, hi)])
 
 
 def test_range_min_propagates_nan():
     x = np.arange(40.0)
     x[20] = np.nan
     lo, hi = np.array([0, 19, 21, 0, 20]), np.array([19, 20, 39, 39, 20])
-    got = RangeMin(x).query(lo, hi)
+    (got,) = RangeMin(x).query(lo, hi)
     assert np.array_equal(got[[0, 2]], [0.0, 21.0]) and np.all(np.isnan(got[[1, 3, 4]]))
 
 
