@@ -521,11 +521,14 @@ def solve_piece(ruck: Ruckig1D, prof: PieceTable, rows: np.ndarray, d, v0, v1, v
     cols = solve_peak(prof, rows, d, v0, v1, vmax, a_up, a_down, j)
     # rise and fall are monotone S-curves between speeds >= 0: the ends and durations decide
     sel = slice(None) if _all_rows(prof, rows) else rows
-    t = prof.t[sel]  # the buffer itself is checked (whatever wrote it)
-    ok = np.abs(prof.p[sel, 7] - d) <= 1e-9 * np.maximum(d, 1.0)
-    ok &= np.abs(prof.v[sel, 7] - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
-    ok &= (np.minimum(np.minimum(np.minimum(t[:, 0], t[:, 1]), np.minimum(t[:, 2], t[:, 3])),
-                      np.minimum(np.minimum(t[:, 4], t[:, 5]), t[:, 6])) >= 0.0)
+    if cols is not None:  # what solve_peak wrote into the rows, axis-major: contiguous columns
+        t, p_end, v_end = cols[0:7], cols[21], cols[29]
+    else:  # the buffer itself is checked (whatever wrote it)
+        t, p_end, v_end = prof.t[sel].T, prof.p[sel, 7], prof.v[sel, 7]
+    ok = np.abs(p_end - d) <= 1e-9 * np.maximum(d, 1.0)
+    ok &= np.abs(v_end - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
+    ok &= (np.minimum(np.minimum(np.minimum(t[0], t[1]), np.minimum(t[2], t[3])),
+                      np.minimum(np.minimum(t[4], t[5]), t[6])) >= 0.0)
     ok &= np.minimum(v0, v1) >= 0.0
     bad = np.flatnonzero(~ok)
     if bad.size:
@@ -539,7 +542,7 @@ _WORTH = 1.02  # re-plan a piece only if a local budget is at least 2 % above th
 
 
 def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np.ndarray,
-                prof: PieceTable, rows: np.ndarray, d, v, vmax, a, j) -> np.ndarray:
+                prof: PieceTable, rows: np.ndarray, d, v, vmax, a, j, at: np.ndarray | None = None) -> np.ndarray:
     """Plan pieces ``rows``, then give each phase the budget it has where and how fast it runs.
 
     First with the piece-wide limits at v_lim (always valid).  The path acceleration and jerk
@@ -551,12 +554,14 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     candidate is kept only if every phase fits at its own speeds (``_fits``) and it is faster.
 
     Returns the top speed of each solved piece (rows ``rows``): the largest
-    ``phase_top_speed``.
+    ``phase_top_speed``.  ``at``: the rows of ``prof`` to write the pieces ``rows`` to (default:
+    the same numbers).
     """
+    at = rows if at is None else at
     top = np.maximum(v[rows], v[rows + 1])
     step = (vmax[rows] <= top) & (top > 0.0)
     st = rows[step]
-    b = solve_step(prof, st, d[st], v[st], v[st + 1], a[st], j[st])
+    b = solve_step(prof, at[step], d[st], v[st], v[st + 1], a[st], j[st])
     out_top = np.empty(rows.size)
     out_top[step] = np.max(_top_speed(b[0:7], b[7:14], b[22:29], b[23:30], b[30:37]), axis=0)
     not_step = ~step
@@ -581,7 +586,8 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     a_dn = np.min(np.where(down > 0.0, a_lim, np.inf), axis=1)
     a_up = np.where(np.isfinite(a_up), np.maximum(a_up, a0), a0)
     a_dn = np.where(np.isfinite(a_dn), np.maximum(a_dn, a0), a0)
-    best = loc.t.sum(axis=1)
+    # a sum over the 7 phases adds them in order in either layout (the same numbers)
+    best = loc.t.sum(axis=1) if loc_cols is None else loc_cols[0:7].sum(axis=0)
     loc_top = np.max(v_top, axis=1)
     # only the adaptive split makes the jerk budget depend on the acceleration used
     if budget.adaptive:
@@ -606,13 +612,13 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
         cand = PieceTable(g.size)
         cand_cols = solve_piece(ruck, cand, np.arange(g.size), d_r[g], v0_r[g], v1_r[g], vmax_r[g], cu[g], cd[g],
                                 cj[g])
-        dur = cand.t.sum(axis=1)
+        dur = cand.t.sum(axis=1) if cand_cols is None else cand_cols[0:7].sum(axis=0)
         fit, cand_top = _fits(budget, vl, chain, cand, rows[g], top=True, cols=cand_cols)
         good = fit & (dur < best[g])
         best[g[good]] = dur[good]
         loc.buf[g[good]] = cand.buf[good]
         loc_top[g[good]] = cand_top[good]
-    prof.buf[rows] = loc.buf
+    prof.buf[at[not_step]] = loc.buf
     out_top[not_step] = loc_top
     return out_top
 

@@ -202,14 +202,17 @@ def _gentle_steps(vl: VelocityLimit) -> np.ndarray:
 
 
 def _violations(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, rows: np.ndarray,
-                gentle: np.ndarray, dense: bool = False, top: np.ndarray | None = None) -> np.ndarray:
+                gentle: np.ndarray, dense: bool = False, top: np.ndarray | None = None,
+                at: np.ndarray | None = None) -> np.ndarray:
     """Samples to insert as critical points where the plan is faster than v_lim (rule 6).
 
     Per violating piece its worst sample, plus every violating sample on a gentle stretch of
     v_lim (both neighbouring steps gentle), where a staircase of a = 0 steps can hug v_lim;
     with ``dense`` every violating sample.  ``top``: the rows' top speeds (the largest
-    ``phase_top_speed``) if known (``solve_local`` returns them).
+    ``phase_top_speed``) if known (``solve_local`` returns them).  ``at``: the rows of ``prof``
+    holding the pieces ``rows`` (default: the same numbers).
     """
+    at = rows if at is None else at
     lo, hi = chain[rows], chain[rows + 1]
     counts = hi - lo - 1
     total = int(counts.sum())
@@ -221,12 +224,12 @@ def _violations(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, rows: np
     v_lim = vl.v_mm_s[q]
     # only samples whose v_lim is below the piece's top speed can be violated
     if top is None:
-        top = np.max(phase_top_speed(prof, rows), axis=1)
+        top = np.max(phase_top_speed(prof, at), axis=1)
     maybe = np.flatnonzero(v_lim < top[owner])
     owner, q, v_lim = owner[maybe], q[maybe], v_lim[maybe]
     if q.size == 0:
         return np.zeros(0, dtype=np.int64)
-    v_plan = speed_at(prof, rows[owner], vl.s_mm[q] - vl.s_mm[lo[owner]])
+    v_plan = speed_at(prof, at[owner], vl.s_mm[q] - vl.s_mm[lo[owner]])
     excess = v_plan - v_lim - (_V_TOL_REL * v_lim + _V_TOL_ABS)
     bad = excess > 0.0
     if not np.any(bad):
@@ -264,7 +267,8 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     keep = (v >= vl.v_mm_s[chain]) | (vl.v_mm_s[chain] <= 0.0)
     keep[[0, -1]] = True
     lims_chain, chain = chain, chain[keep]
-    old_chain, old_v, prof = np.zeros(0, dtype=np.int64), np.zeros(0), PieceTable(0)
+    old_chain, old_v = np.zeros(0, dtype=np.int64), np.zeros(0)
+    tables = _RoundTables()
     try:
         for round_no in range(_ROUNDS_MAX):
             match = _match(vl.s_mm.size, chain, lims_chain)  # pieces of the previous chain
@@ -274,16 +278,19 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
             old_memo, memo = memo, []
             v = s_curve_passes(vl.v_mm_s[chain], d, a, j, match, old_memo, memo)
             # match compares with the previous round's chain (old_chain, once there is one)
-            new_prof, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof, match)
-            top = solve_local(ruck, vl, budget, chain, new_prof, fresh, d, v, vmax, a, j)
-            inserts = _violations(vl, chain, new_prof, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE, top=top)
-            old_chain, old_v, prof = chain, v, new_prof
+            src, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, tables.size, match)
+            tab, at = PieceTable(fresh.size), np.arange(fresh.size)  # the fresh pieces' own table
+            top = solve_local(ruck, vl, budget, chain, tab, fresh, d, v, vmax, a, j, at=at)
+            tables.advance(chain.size - 1, src, fresh, tab)
+            inserts = _violations(vl, chain, tab, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE, top=top, at=at)
+            old_chain, old_v = chain, v
             if inserts.size == 0:
                 break
             chain = _union(vl.s_mm.size, chain, inserts)
         else:
             raise PlannerInternalError("SOFT planner: refinement did not converge",
                                        s_mm=float(vl.s_mm[inserts[0]]))
+        prof = tables.assemble()
         check_monotone(prof, d)
     except PlannerInternalError as exc:
         if exc.s_mm is None and exc.piece is not None:  # piece k starts at critical point k
@@ -292,38 +299,84 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     return _flatten(vl, chain, prof)
 
 
-def _carry_over(n: int, chain, v, old_chain, old_v, old_prof: PieceTable, match=None) -> tuple[PieceTable, np.ndarray]:
-    """The new round's table with the unchanged pieces copied from the previous round, and the
-    rows that need solving (their contents are placeholders: ``solve_local`` writes all of them).
+def _carry_over(n: int, chain, v, old_chain, old_v, old_m: int, match=None) -> tuple[np.ndarray | None, np.ndarray]:
+    """(src, fresh): per piece of the new chain its piece in the previous round's chain (valid
+    where the piece is carried over unchanged; None in the first round), and the pieces that
+    need solving (the others).  ``old_m``: the previous chain's piece count.
 
     ``match``: ``_match(n, chain, old_chain)`` if already made."""
     m = chain.size - 1
     if old_chain.size < 2:
-        return PieceTable(m), np.arange(m)
+        return None, np.arange(m)
     if match is not None:
         same_piece, src = match
         end = np.minimum(src + 1, old_v.size - 1)  # a piece of the old chain ends at src + 1
         same = same_piece & (np.take(old_v, src) == v[:-1]) & (np.take(old_v, end) == v[1:])
-        src = np.minimum(src, old_prof.buf.shape[0] - 1)
-        return PieceTable(m, np.take(old_prof.buf, src, axis=0)), np.flatnonzero(~same)
+        return np.minimum(src, old_m - 1), np.flatnonzero(~same)
     where = np.full(n, -1, dtype=np.int64)  # sample -> its position in the old chain
     where[old_chain] = np.arange(old_chain.size)
     pos = where[chain]
     known = pos >= 0
     same_v = known & (old_v[np.maximum(pos, 0)] == v)
     same = same_v[:-1] & same_v[1:] & (pos[1:] == pos[:-1] + 1)
-    src = np.minimum(np.maximum(pos[:-1], 0), old_prof.buf.shape[0] - 1)  # a whole-table gather
-    return PieceTable(m, np.take(old_prof.buf, src, axis=0)), np.flatnonzero(~same)
+    return np.minimum(np.maximum(pos[:-1], 0), old_m - 1), np.flatnonzero(~same)
+
+
+class _RoundTables:
+    """The pieces of the current chain as rows of the tables the rounds solved them in.
+
+    Each round solves only its fresh pieces, into a table of their own; a piece carried over
+    keeps pointing at the row that holds it, so no round copies the whole table (the rows are
+    gathered once, by ``assemble``, with the very values the rounds wrote).
+    """
+
+    def __init__(self):
+        self.tables: list[PieceTable] = []
+        self.table = np.zeros(0, dtype=np.int64)  # per piece: which table
+        self.row = np.zeros(0, dtype=np.int64)  # per piece: its row there
+
+    @property
+    def size(self) -> int:
+        """Pieces of the current chain."""
+        return self.row.size
+
+    def advance(self, m: int, src: np.ndarray | None, fresh: np.ndarray, tab: PieceTable) -> None:
+        """The next chain's m pieces: ``src`` (``_carry_over``) for the carried ones, rows of
+        ``tab`` for the ``fresh`` ones."""
+        t_id = len(self.tables)
+        self.tables.append(tab)
+        if src is None:
+            table, row = np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64)
+        else:
+            table, row = np.take(self.table, src), np.take(self.row, src)
+        table[fresh] = t_id
+        row[fresh] = np.arange(fresh.size)
+        self.table, self.row = table, row
+
+    def assemble(self) -> PieceTable:
+        """The current chain's pieces as one table (rows in chain order)."""
+        buf = np.empty((self.size, PieceTable.WIDTH))
+        for t_id, tab in enumerate(self.tables):
+            sel = np.flatnonzero(self.table == t_id)
+            if sel.size:
+                buf[sel] = np.take(tab.buf, np.take(self.row, sel), axis=0)
+        return PieceTable(self.size, buf)
 
 
 def _flatten(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable):
     """ruckig phases -> time-ordered constant-jerk pieces (zero-length phases removed)."""
-    dur = prof.t.ravel()
-    keep = dur > 0.0
-    s0 = (vl.s_mm[chain[:-1]][:, None] + prof.p[:, :7]).ravel()[keep]
-    v0 = prof.v[:, :7].ravel()[keep]
-    a0 = prof.a[:, :7].ravel()[keep]
-    jj = prof.j.ravel()[keep]
-    dur = dur[keep]
+    # the kept phases (row-major (m, 7) order) as offsets into the (m, 38) buffer: each column
+    # block is then one gather of the kept phases (no strided copy of every phase, then a mask)
+    buf = np.ascontiguousarray(prof.buf)
+    width = buf.shape[1]
+    keep = np.flatnonzero(buf[:, 0:7] > 0.0)
+    row = keep // 7
+    at = row * width + (keep - 7 * row)  # row's phase k: column k of the t block
+    flat = buf.ravel()
+    dur = np.take(flat, at)  # t
+    s0 = np.take(vl.s_mm[chain[:-1]], row) + np.take(flat, at + 14)  # p: piece start + phase start
+    v0 = np.take(flat, at + 22)
+    a0 = np.take(flat, at + 30)
+    jj = np.take(flat, at + 7)
     t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
     return t0, s0, v0, a0, jj, dur
