@@ -177,7 +177,7 @@ def _phase_ranges_axis_major(vl: VelocityLimit, chain: np.ndarray, cols: np.ndar
         bounds = p[1:] + s_lo
         np.maximum(bounds, s_lo, out=bounds)  # np.clip(bounds, s_lo, s_hi): phase k runs to bounds[k]
         np.minimum(bounds, s_hi, out=bounds)
-        right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
+        right = _search_right(s, bounds, s_lo, c_lo + 1)
         # s[c_lo] <= bound, so right >= c_lo + 1 (a NaN bound searches to N): right - 1 is a sample;
         # side="left" from side="right": one less where the bound is a sample (s strictly increases)
         left = right - (s[right - 1] == bounds)
@@ -192,6 +192,25 @@ def _phase_ranges_axis_major(vl: VelocityLimit, chain: np.ndarray, cols: np.ndar
         lo = np.maximum(right[:7] - 1, 0)
         hi = np.maximum(np.minimum(left[1:], s.size - 1), lo)
     return lo, hi
+
+
+def _search_right(s: np.ndarray, bounds: np.ndarray, before: np.ndarray, before_right: np.ndarray) -> np.ndarray:
+    """``np.searchsorted(s, bounds, side="right")`` for phase bounds (7, r), searching only the
+    bounds that differ from the one before (a phase of zero duration ends where the previous one
+    does: about a third of them); the row before the first is ``before`` (r,), whose answer is
+    ``before_right``.  Equal keys have equal answers, so this gives the same indices.
+    """
+    prev = np.empty_like(bounds)
+    prev[0], prev[1:] = before, bounds[:-1]
+    need = bounds != prev  # (a NaN bound is searched)
+    at = np.flatnonzero(need)
+    right = np.empty(bounds.shape, dtype=np.int64)
+    right.ravel()[at] = np.searchsorted(s, bounds.ravel()[at], side="right")
+    last = before_right
+    for k in range(bounds.shape[0]):
+        np.copyto(right[k], last, where=~need[k])
+        last = right[k]
+    return right
 
 
 def _phase_limits_fixed(budget: AxisBudget, vl: VelocityLimit, chain: np.ndarray, prof: PieceTable,

@@ -122,3 +122,33 @@ def test_transposed_is_the_contiguous_transpose(shape):
     got = transposed(x)
     assert got.flags["C_CONTIGUOUS"] and np.array_equal(got, x.T)
     assert np.array_equal(transposed(x, block_rows=3), x.T)
+
+
+def test_search_right_reuses_equal_bounds():
+    """``_search_right`` = ``np.searchsorted(side="right")``, also with repeated and NaN bounds."""
+    rng = np.random.default_rng(3)
+    s = np.cumsum(rng.random(500) + 0.01)
+    bounds = np.sort(rng.choice(s, (7, 60)) + rng.choice([0.0, 0.005], (7, 60)), axis=0)
+    bounds[2] = bounds[1]  # zero-duration phases end where the previous one does
+    bounds[5, ::3] = bounds[4, ::3]
+    bounds[6, 7] = np.nan
+    before = bounds[0] - rng.choice([0.0, 0.5], 60)
+    before[::2] = bounds[0, ::2]
+    got = pieces._search_right(s, bounds, before, np.searchsorted(s, before, side="right"))
+    assert np.array_equal(got, np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape))
+
+
+def test_round_tables_assemble_the_rows_each_round_wrote():
+    from controller.planner.pieces import PieceTable
+    from controller.planner.soft import _RoundTables
+
+    tables = _RoundTables()
+    first = PieceTable(4, np.arange(4 * 38, dtype=float).reshape(4, 38))
+    tables.advance(4, None, np.arange(4), first)
+    second = PieceTable(2, -np.arange(2 * 38, dtype=float).reshape(2, 38) - 1.0)
+    # the next chain: pieces 0, 1 and 3 of the first, two fresh ones between
+    src, fresh = np.array([0, 1, 0, 0, 3]), np.array([2, 3])
+    tables.advance(5, src, fresh, second)
+    got = tables.assemble().buf
+    assert tables.size == 5
+    assert np.array_equal(got, np.stack([first.buf[0], first.buf[1], second.buf[0], second.buf[1], first.buf[3]]))
