@@ -57,6 +57,8 @@ def scurve_reachable_speed_mm_s(v_end_mm_s, d_mm, a_mm_s2, j_mm_s3) -> np.ndarra
     dv_star = a * a / j
     d_star = (2.0 * v_end + dv_star) * (a / j)
     if d_star.ndim == 1 and d.ndim == 1 and d_star.size >= 256:
+        if v_end.ndim == 0 and v_end == 0.0 and _plain(a) and _plain(j):
+            return _reachable_from_rest(d, a, j, d <= d_star)
         return _reachable_split(v_end, d, a, j, d <= d_star)
     # Case 1: x = sqrt(Δv), d·sqrt(j) = x³ + 2·v_end·x.
     x = _depressed_cubic_root(2.0 * v_end * np.ones_like(d), d * np.sqrt(j))
@@ -84,6 +86,34 @@ def _reachable_split(v_end, d, a, j, short) -> np.ndarray:
     c = ve * al / jl - dl
     disc = np.sqrt(np.maximum(b * b - 2.0 * c / al, 0.0))
     out[i] = ve + np.maximum(-2.0 * c, 0.0) / (b + disc)
+    return out
+
+
+def _plain(x: np.ndarray) -> bool:
+    """True if every element is positive and finite (no 0·x, 0/x or x/x surprises)."""
+    return bool(np.all((x > 0.0) & (x < np.inf)))
+
+
+def _reachable_from_rest(d, a, j, short) -> np.ndarray:
+    """``_reachable_split`` for v_end = +0.0 with a, j positive and finite: the terms with
+    v_end drop out exactly (0·x = 0/x = +0.0 and y + 0.0 = y for y >= 0), so these are the same
+    numbers without them (the look-ahead cap brakes to rest at every sample)."""
+    a, j = (np.broadcast_to(x, d.shape) for x in (a, j))
+    out = np.empty(d.shape)
+    i = np.flatnonzero(short)
+    q = d[i] * np.sqrt(j[i])
+    # _depressed_cubic_root(0, q): sqrt(q²/4 + 0), w = 0, x = q / (u² + u·0 + 0)
+    u = np.cbrt(0.5 * q + np.sqrt(0.25 * q * q))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = np.where(q > 0.0, q / (u * u), 0.0)
+    x[~np.isfinite(u)] = np.nan  # the general form's u·0 is NaN for an infinite u (q = inf)
+    out[i] = x * x
+    i = np.flatnonzero(~short)
+    dl, al, jl = d[i], a[i], j[i]
+    b = 0.5 * al / jl  # v_end / a + 0.5 a / j
+    c = -dl  # v_end a / j - d
+    disc = np.sqrt(np.maximum(b * b - 2.0 * c / al, 0.0))
+    out[i] = np.maximum(-2.0 * c, 0.0) / (b + disc)
     return out
 
 

@@ -235,11 +235,25 @@ def _violations(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, rows: np
     if not np.any(bad):
         return np.zeros(0, dtype=np.int64)
     ratio = np.where(bad, excess / np.maximum(v_lim, 1e-9), -np.inf)
-    order = np.lexsort((ratio, owner))
-    last = np.flatnonzero(np.diff(np.concatenate([owner[order], [-1]])) != 0)
-    worst = order[last][bad[order[last]]]
+    worst = _last_max_per_run(owner, ratio)
+    worst = worst[bad[worst]]
     easy = bad & ((gentle[q - 1] & gentle[q]) | dense)
     return _union(vl.s_mm.size, q[worst], q[easy])
+
+
+def _last_max_per_run(owner: np.ndarray, ratio: np.ndarray) -> np.ndarray:
+    """Per run of equal ``owner`` (non-decreasing, as ``_violations`` builds it): the index of
+    the largest ``ratio`` (no NaN), the last one of equals; in run order.
+
+    What the last element of each run of ``np.lexsort((ratio, owner))`` is (a stable sort), by
+    two reductions instead of a sort.
+    """
+    n = owner.size
+    starts = np.flatnonzero(np.concatenate([[True], owner[1:] != owner[:-1]]))
+    run_max = np.maximum.reduceat(ratio, starts)
+    lengths = np.diff(np.append(starts, n))
+    at_max = ratio == np.repeat(run_max, lengths)
+    return np.maximum.reduceat(np.where(at_max, np.arange(n), -1), starts)
 
 
 def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:

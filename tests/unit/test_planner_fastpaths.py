@@ -152,3 +152,33 @@ def test_round_tables_assemble_the_rows_each_round_wrote():
     got = tables.assemble().buf
     assert tables.size == 5
     assert np.array_equal(got, np.stack([first.buf[0], first.buf[1], second.buf[0], second.buf[1], first.buf[3]]))
+
+
+def test_reachable_speed_from_rest_is_the_general_form():
+    """The look-ahead's braking-to-rest speeds (v_end = 0) without the v_end terms: bitwise."""
+    from controller.planner import scurve
+
+    rng = np.random.default_rng(4)
+    n = 20000
+    d = np.exp(rng.normal(size=n) * 3.0)
+    d[:50] = 0.0
+    a = np.exp(rng.normal(size=n) * 2.0) * 1000.0
+    j = np.exp(rng.normal(size=n) * 2.0) * 40000.0
+    short = d <= (a * a / j) * (a / j)
+    for v_end in (0.0, -0.0):
+        want = scurve._reachable_split(np.asarray(v_end), d, a, j, short)
+        assert np.array_equal(scurve._reachable_from_rest(d, a, j, short), want)
+        assert np.array_equal(scurve.scurve_reachable_speed_mm_s(v_end, d, a, j), want)
+    assert short.any() and (~short).any()
+
+
+def test_last_max_per_run_is_the_stable_sort_pick():
+    from controller.planner.soft import _last_max_per_run
+
+    rng = np.random.default_rng(5)
+    owner = np.sort(rng.integers(0, 300, 3000))
+    ratio = rng.choice([-np.inf, 0.5, 1.0, 2.0], owner.size) * rng.choice([1.0, 1.0, 3.0], owner.size)
+    order = np.lexsort((ratio, owner))
+    last = np.flatnonzero(np.diff(np.concatenate([owner[order], [-1]])) != 0)
+    assert np.array_equal(_last_max_per_run(owner, ratio), order[last])
+    assert np.array_equal(_last_max_per_run(np.zeros(1, dtype=np.int64), np.array([-np.inf])), [0])
