@@ -28,11 +28,16 @@ from controller.planner.budget import AxisBudget, transposed
 from controller.planner.types import PlannerInternalError, VelocityLimit
 
 
-def range_reduce(ufunc, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, fill: float) -> np.ndarray:
-    """ufunc.reduce of x over each inclusive index range [lo_k, hi_k] (vectorised, any order)."""
+def range_reduce(ufunc, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, fill: float,
+                 x_filled: np.ndarray | None = None) -> np.ndarray:
+    """ufunc.reduce of x over each inclusive index range [lo_k, hi_k] (vectorised, any order).
+
+    ``x_filled``: ``np.append(x, fill)`` if already made (callers reducing the same x again and
+    again save the copy).
+    """
     idx = np.empty(2 * lo.size, dtype=np.int64)
     idx[0::2], idx[1::2] = lo, hi + 1
-    return ufunc.reduceat(np.append(x, fill), idx)[0::2]
+    return ufunc.reduceat(np.append(x, fill) if x_filled is None else x_filled, idx)[0::2]
 
 
 class PieceTable:

@@ -113,17 +113,19 @@ def _match(n: int, chain: np.ndarray, old_chain: np.ndarray) -> tuple[np.ndarray
     return same, np.maximum(pos[:-1], 0)
 
 
-def _piece_limits(vl: VelocityLimit, chain: np.ndarray, match=None, old=None):
+def _piece_limits(vl: VelocityLimit, chain: np.ndarray, match=None, old=None, filled=None):
     """Per piece between chain points: distance, a, j (min over the piece), v_max (max).
 
     Given ``match`` (``_match`` of the previous chain) and the previous result ``old``
     (d, a, j, vmax), the pieces of the previous chain are copied and only the new ones reduced.
+    ``filled``: ``_filled(vl)`` if already made (reused across the rounds).
     """
     lo, hi = chain[:-1], chain[1:]
+    a_f, j_f, v_f = _filled(vl) if filled is None else filled
     if match is None:
-        a = range_reduce(np.minimum, vl.a_path_mm_s2, lo, hi, np.inf)
-        j = range_reduce(np.minimum, vl.j_path_mm_s3, lo, hi, np.inf)
-        vmax = range_reduce(np.maximum, vl.v_mm_s, lo, hi, 0.0)
+        a = range_reduce(np.minimum, vl.a_path_mm_s2, lo, hi, np.inf, a_f)
+        j = range_reduce(np.minimum, vl.j_path_mm_s3, lo, hi, np.inf, j_f)
+        vmax = range_reduce(np.maximum, vl.v_mm_s, lo, hi, 0.0, v_f)
         vmax = np.where(*_vmax_fill(vl, vmax))
         return vl.s_mm[hi] - vl.s_mm[lo], a, j, vmax
     same, src = match
@@ -132,10 +134,15 @@ def _piece_limits(vl: VelocityLimit, chain: np.ndarray, match=None, old=None):
     a, j, vmax = np.take(a_old, src), np.take(j_old, src), np.take(vmax_old, src)
     if new.size:
         lo_n, hi_n = lo[new], hi[new]
-        a[new] = range_reduce(np.minimum, vl.a_path_mm_s2, lo_n, hi_n, np.inf)
-        j[new] = range_reduce(np.minimum, vl.j_path_mm_s3, lo_n, hi_n, np.inf)
-        vmax[new] = np.where(*_vmax_fill(vl, range_reduce(np.maximum, vl.v_mm_s, lo_n, hi_n, 0.0)))
+        a[new] = range_reduce(np.minimum, vl.a_path_mm_s2, lo_n, hi_n, np.inf, a_f)
+        j[new] = range_reduce(np.minimum, vl.j_path_mm_s3, lo_n, hi_n, np.inf, j_f)
+        vmax[new] = np.where(*_vmax_fill(vl, range_reduce(np.maximum, vl.v_mm_s, lo_n, hi_n, 0.0, v_f)))
     return vl.s_mm[hi] - vl.s_mm[lo], a, j, vmax
+
+
+def _filled(vl: VelocityLimit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """a_path, j_path and v_lim with ``_piece_limits``' fill values appended (for ``range_reduce``)."""
+    return np.append(vl.a_path_mm_s2, np.inf), np.append(vl.j_path_mm_s3, np.inf), np.append(vl.v_mm_s, 0.0)
 
 
 def _vmax_fill(vl: VelocityLimit, vmax: np.ndarray):
@@ -274,7 +281,8 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     ruck = Ruckig1D()
     gentle = _gentle_steps(vl)
     chain = initial_critical_points(vl.v_mm_s)
-    lims = _piece_limits(vl, chain)
+    filled = _filled(vl)
+    lims = _piece_limits(vl, chain, filled=filled)
     d, a, j, _ = lims
     memo: list = []
     v = s_curve_passes(vl.v_mm_s[chain], d, a, j, out_memo=memo)
@@ -286,7 +294,7 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     try:
         for round_no in range(_ROUNDS_MAX):
             match = _match(vl.s_mm.size, chain, lims_chain)  # pieces of the previous chain
-            lims = _piece_limits(vl, chain, match, lims)
+            lims = _piece_limits(vl, chain, match, lims, filled)
             lims_chain = chain
             d, a, j, vmax = lims
             old_memo, memo = memo, []

@@ -115,22 +115,34 @@ def _cross_term_floor(budget: AxisBudget, a_path: np.ndarray) -> np.ndarray:
     return np.minimum(a_path, CROSS_TERM_ACCEL_SHARE * a_full)
 
 
-def _smooth_caps(limits: PlannerLimits, budget: AxisBudget, a_path: np.ndarray, with_jerk: bool):
-    """The caps that vary smoothly along the path: list of (v (N,), reason, axis (N,))."""
+def _smooth_caps(limits: PlannerLimits, budget: AxisBudget, a_path: np.ndarray, with_jerk: bool,
+                 a_floor: np.ndarray | None = None):
+    """The caps that vary smoothly along the path: list of (v (N,), reason, axis (N,)).
+
+    ``a_floor``: ``_cross_term_floor(budget, a_path)`` if already made.
+    """
     share = limits.centripetal_share
     v_axis, ax_v = _inverse_max(budget.t_abs / np.asarray(limits.v_max_mm_s)[:, None])
-    v_acc2, ax_a = _inverse_max(budget.k_abs / (share * budget.a_max_mm_s2))
-    kappa = np.sqrt(budget.k_abs[0] ** 2 + budget.k_abs[1] ** 2 + budget.k_abs[2] ** 2)
+    # the curvature caps on the curved samples only: without curvature the centripetal cap is
+    # 1/0 = inf on axis 0 (which3 of all-zero ratios) and the chord cap sqrt(x/0) = inf (the
+    # tolerance and the share are > 0); NaN curvature counts as curved
+    n = budget.k_any.size
+    curved = np.flatnonzero(max3(budget.k_abs) != 0.0)
+    k_c = budget.k_abs[:, curved]
+    v_acc2, ax_a = np.full(n, np.inf), np.zeros(n, dtype=np.int8)
+    v_acc2[curved], ax_a[curved] = _inverse_max(k_c / (share * budget.a_max_mm_s2))
+    kappa = np.sqrt(k_c[0] ** 2 + k_c[1] ** 2 + k_c[2] ** 2)
+    v_chord = np.full(n, np.inf)
     with np.errstate(divide="ignore"):
-        v_chord = np.sqrt(8.0 * limits.chord_tolerance_mm / kappa) / limits.ipo_cycle_s
-    none = np.full(kappa.size, -1, dtype=np.int8)
+        v_chord[curved] = np.sqrt(8.0 * limits.chord_tolerance_mm / kappa) / limits.ipo_cycle_s
+    none = np.full(n, -1, dtype=np.int8)
     caps = [
         (v_axis, LimitReason.AXIS_VELOCITY, ax_v),
         (np.sqrt(v_acc2), LimitReason.CENTRIPETAL_ACCEL, ax_a),
         (v_chord, LimitReason.CHORD_ERROR, none),
     ]
     if with_jerk:
-        a_floor = _cross_term_floor(budget, a_path)
+        a_floor = _cross_term_floor(budget, a_path) if a_floor is None else a_floor
         v_j = _centripetal_jerk_cap(budget.k_abs, budget.q_abs, a_floor, share * budget.j_max_mm_s3)
         v_jerk = min3(v_j)
         caps.append((v_jerk, LimitReason.CENTRIPETAL_JERK, which3(v_j, v_jerk)))
@@ -151,11 +163,11 @@ def _combine(caps) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     best = np.array(np.broadcast_to(v0, shape), dtype=float)
     reason = np.array(np.broadcast_to(np.asarray(r0, dtype=np.int8), shape))
     axis = np.array(np.broadcast_to(a0, shape), dtype=np.int8)
-    for v, r, ax in caps[1:]:
+    for v, r, ax in caps[1:]:  # in place: best, reason and axis are this function's own arrays
         lower = v < best
-        best = np.where(lower, v, best)
-        reason = np.where(lower, np.asarray(r, dtype=np.int8), reason)
-        axis = np.where(lower, ax, axis).astype(np.int8)
+        np.copyto(best, v, where=lower)
+        np.copyto(reason, np.asarray(r, dtype=np.int8), where=lower)
+        np.copyto(axis, np.asarray(ax).astype(np.int8), where=lower)
     return best, reason, axis
 
 
@@ -256,12 +268,13 @@ def velocity_limit(
     budget = AxisBudget.from_samples(samples, limits) if budget is None else budget
     a_path, j_path = budget.nominal_mm_s2_mm_s3()
     none = np.full(samples.s_mm.size, -1, dtype=np.int8)
-    smooth = _erode(*_combine(_smooth_caps(limits, budget, a_path, profile is Profile.SOFT)))
+    a_floor = _cross_term_floor(budget, a_path)  # of the nominal a_path (used twice)
+    smooth = _erode(*_combine(_smooth_caps(limits, budget, a_path, profile is Profile.SOFT, a_floor)))
     caps = [(_feed_cap(samples), LimitReason.FEED, none), smooth]
     if lookahead:
         caps.append((lookahead_cap(samples, a_path, j_path, limits.lookahead_blocks, profile),
                      LimitReason.LOOKAHEAD, none))
-    v, reason, axis = (x.copy() for x in _combine(caps))
+    v, reason, axis = _combine(caps)  # arrays of its own (modified in place below)
     soft = profile is Profile.SOFT
     a_cap = budget.accel_mm_s2(None, v, soft=False)
     if soft:
@@ -269,7 +282,7 @@ def velocity_limit(
         # uses nearly all of the jerk budget (|K| -> 0, |Q| large) the subtraction cancels to 0:
         # keep the floor (but never above the acceleration budget itself)
         cross = budget.accel_mm_s2(None, v, soft=True)
-        a_cap = np.minimum(a_cap, np.maximum(cross, _cross_term_floor(budget, a_path)))
+        a_cap = np.minimum(a_cap, np.maximum(cross, a_floor))
     a_path = a_cap
     j_path = budget.jerk_mm_s3(None, v, a_path)
     a_path, j_path = _erode_min(a_path), _erode_min(j_path)

@@ -182,3 +182,44 @@ def test_last_max_per_run_is_the_stable_sort_pick():
     last = np.flatnonzero(np.diff(np.concatenate([owner[order], [-1]])) != 0)
     assert np.array_equal(_last_max_per_run(owner, ratio), order[last])
     assert np.array_equal(_last_max_per_run(np.zeros(1, dtype=np.int64), np.array([-np.inf])), [0])
+
+
+def _smooth_caps_plain(limits, budget, a_path):
+    """The smooth caps evaluated on every sample (the form before the curved-only one)."""
+    from controller.planner.types import LimitReason
+    from controller.planner.velocity_limit import _centripetal_jerk_cap, _cross_term_floor, _inverse_max
+    from controller.planner.budget import min3, which3
+
+    share = limits.centripetal_share
+    v_axis, ax_v = _inverse_max(budget.t_abs / np.asarray(limits.v_max_mm_s)[:, None])
+    v_acc2, ax_a = _inverse_max(budget.k_abs / (share * budget.a_max_mm_s2))
+    kappa = np.sqrt(budget.k_abs[0] ** 2 + budget.k_abs[1] ** 2 + budget.k_abs[2] ** 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v_chord = np.sqrt(8.0 * limits.chord_tolerance_mm / kappa) / limits.ipo_cycle_s
+    none = np.full(kappa.size, -1, dtype=np.int8)
+    v_j = _centripetal_jerk_cap(budget.k_abs, budget.q_abs, _cross_term_floor(budget, a_path),
+                                share * budget.j_max_mm_s3)
+    v_jerk = min3(v_j)
+    return [(v_axis, LimitReason.AXIS_VELOCITY, ax_v), (np.sqrt(v_acc2), LimitReason.CENTRIPETAL_ACCEL, ax_a),
+            (v_chord, LimitReason.CHORD_ERROR, none), (v_jerk, LimitReason.CENTRIPETAL_JERK, which3(v_j, v_jerk))]
+
+
+@pytest.mark.parametrize("tol", [0.001, 1e-9])
+def test_smooth_caps_on_curved_samples_only_combine_the_same(tol):
+    from controller.planner.velocity_limit import _combine, _smooth_caps
+
+    rng = np.random.default_rng(6)
+    n = 4000
+    tangent = rng.normal(size=(n, 3))
+    curvature = rng.normal(size=(n, 3)) * (rng.random((n, 1)) < 0.3)
+    curvature[rng.random((n, 3)) < 0.2] = 0.0
+    curvature[5] = [np.nan, 0.0, 0.0]
+    dcurvature = rng.normal(size=(n, 3)) * (rng.random((n, 1)) < 0.5)
+    limits = replace(LIM, chord_tolerance_mm=tol)
+    budget = AxisBudget.from_arrays(tangent, curvature, dcurvature, limits)
+    a_path, _ = budget.nominal_mm_s2_mm_s3()
+    with np.errstate(invalid="ignore"):
+        got = _combine(_smooth_caps(limits, budget, a_path, True))
+        want = _combine(_smooth_caps_plain(limits, budget, a_path))
+    for g, w in zip(got, want):
+        assert np.array_equal(g, w, equal_nan=True)
