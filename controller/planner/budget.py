@@ -198,9 +198,9 @@ class AxisBudget:
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
                 # accel_mm_s2's v**3 and 3·v per range, then repeated: the same numbers per sample
                 left = np.maximum(self.centripetal_share * self.j_max_mm_s3 - np.repeat(vr**3, cnt) * qc, 0.0)
-                den = np.repeat(3.0 * vr, cnt) * kc
-                cross = np.full(kc.shape, np.inf)
-                np.divide(left, den, out=cross, where=kc > 0.0)
+                cross = np.repeat(3.0 * vr, cnt) * kc  # the denominator, then the quotient in place
+                np.divide(left, cross, out=cross)
+                np.copyto(cross, np.inf, where=~(kc > 0.0))  # np.where(kc > 0, left / den, inf)
                 cross = min3(cross)
             a[ranges] = np.minimum(a[ranges], np.minimum.reduceat(cross, first))
         return a, j

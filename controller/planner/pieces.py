@@ -229,11 +229,14 @@ def _phase_limits_fixed(budget: AxisBudget, vl: VelocityLimit, chain: np.ndarray
     contiguous (7, r) arrays, like ``_phase_use``'s (``cols``: the table axis-major, if made).
     """
     lo, hi = _phase_ranges_axis_major(vl, chain, prof.axis_major(cols), pieces)
-    act = np.flatnonzero(np.ascontiguousarray(active.T).ravel())
-    a_lim, j_lim = np.full(lo.size, np.inf), np.full(lo.size, np.inf)
+    active = np.ascontiguousarray(active.T).ravel()
+    act = np.flatnonzero(active)
+    a_lim, j_lim = np.empty(lo.size), np.empty(lo.size)
+    a_lim[~active] = np.inf  # phases without samples
+    j_lim[~active] = np.inf
     if act.size:
-        a_lim[act], j_lim[act] = budget.range_min_fixed(lo.ravel()[act], hi.ravel()[act],
-                                                        np.ascontiguousarray(v_top.T).ravel()[act])
+        a_lim[act], j_lim[act] = budget.range_min_fixed(np.take(lo, act), np.take(hi, act),
+                                                        np.take(np.ascontiguousarray(v_top.T), act))
     return a_lim.reshape(lo.shape).T, j_lim.reshape(lo.shape).T
 
 
@@ -654,10 +657,15 @@ def speed_at(prof: PieceTable, rows: np.ndarray, rel_mm: np.ndarray) -> np.ndarr
     Newton (bisection fallback) on the cubic s(τ) for jerk phases, started from the
     constant-acceleration time.
     """
-    p = prof.p[rows]
-    k = np.sum(p[:, 1:7] <= rel_mm[:, None], axis=1)
-    p0 = p[np.arange(rows.size), k]
-    v0, a0, jk, tk = prof.v[rows, k], prof.a[rows, k], prof.j[rows, k], prof.t[rows, k]
+    # flat offsets into the (m, 38) buffer: row r's column c is r·38 + c (one gather per value)
+    flat = np.ascontiguousarray(prof.buf).ravel()
+    base = rows * prof.buf.shape[1]
+    k = (np.take(flat, base + 15) <= rel_mm).astype(np.int64)  # phases starting at or before rel
+    for col in range(16, 21):
+        k += np.take(flat, base + col) <= rel_mm
+    at = base + k
+    p0 = np.take(flat, at + 14)
+    v0, a0, jk, tk = np.take(flat, at + 22), np.take(flat, at + 30), np.take(flat, at + 7), np.take(flat, at)
     x = np.maximum(rel_mm - p0, 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         root = np.sqrt(np.maximum(v0 * v0 + 2.0 * a0 * x, 0.0))

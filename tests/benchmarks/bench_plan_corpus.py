@@ -4,9 +4,11 @@ Inputs: stellabee1.ngc (LinuxCNC, 169k blocks, a CAM polyline with a binding kne
 joints) and camotics_tiger.nc (generic), on the kx10 machine at a 1 ms IPO cycle, built once
 (read_program -> build_path -> path_samples -> PlannerLimits, profile as ``vcnc simulate``).
 
-* ``--save``: plan once and store the FeedPlan arrays and the VelocityLimit in /tmp (npz), and
-  the planner inputs (pickle), so that a later ``--check`` compares on the very same inputs
-  even if the path code changes meanwhile (``--rebuild`` builds them afresh).
+* ``--save``: plan once and store the FeedPlan arrays and the VelocityLimit (npz), and the
+  planner inputs (pickle), so that a later ``--check`` compares on the very same inputs even if
+  the path code changes meanwhile (``--rebuild`` builds them afresh).  The store is
+  ``$VCNC_BENCH_STORE`` (default /tmp/vcnc_bench_plan_corpus, shared by every checkout: point
+  it to a directory of your own when several worktrees benchmark on one machine).
 * ``--check``: time plan_feed (best of 3, CPU via ``time.process_time`` and wall) and compare
   every array with the saved ones (max relative difference, and whether bitwise equal).
 * ``--profile``: cProfile of one plan_feed per program (top functions by total time).
