@@ -49,10 +49,13 @@ class PieceTable:
 
     WIDTH = 38
 
-    def __init__(self, m: int, buf: np.ndarray | None = None):
+    def __init__(self, m: int, buf: np.ndarray | None = None, cols: np.ndarray | None = None):
         self.buf = np.zeros((m, self.WIDTH)) if buf is None else buf
         b = self.buf
         self.t, self.j, self.p, self.v, self.a = b[:, 0:7], b[:, 7:14], b[:, 14:22], b[:, 22:30], b[:, 30:38]
+        # ``cols``: the same rows axis-major (38, m), if already made: ``axis_major()`` returns
+        # it, so the table must not change afterwards (the SOFT planner's final table)
+        self._cols = cols
 
     def take(self, other: "PieceTable", rows_new: np.ndarray, rows_old: np.ndarray) -> None:
         self.buf[rows_new] = np.take(other.buf, rows_old, axis=0)
@@ -60,7 +63,9 @@ class PieceTable:
     def axis_major(self, cols: np.ndarray | None = None) -> np.ndarray:
         """The whole buffer as (38, m), contiguous per column (``cols`` if given: the block
         ``solve_piece`` returned for this table)."""
-        return cols if cols is not None else transposed(self.buf)
+        if cols is not None:
+            return cols
+        return self._cols if self._cols is not None else transposed(self.buf)
 
     def rows(self, rows: np.ndarray) -> "PieceTable":
         """A copy of rows ``rows`` as a table of its own."""

@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.planner.budget import AxisBudget
+from controller.planner.budget import AxisBudget, transposed
 from controller.planner.pieces import (
     PieceTable,
     Ruckig1D,
@@ -313,6 +313,7 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
             raise PlannerInternalError("SOFT planner: refinement did not converge",
                                        s_mm=float(vl.s_mm[inserts[0]]))
         prof = tables.assemble()
+        prof = PieceTable(prof.buf.shape[0], prof.buf, cols=transposed(prof.buf))  # read axis-major from here on
         check_monotone(prof, d)
     except PlannerInternalError as exc:
         if exc.s_mm is None and exc.piece is not None:  # piece k starts at critical point k
@@ -387,18 +388,19 @@ class _RoundTables:
 
 def _flatten(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable):
     """ruckig phases -> time-ordered constant-jerk pieces (zero-length phases removed)."""
-    # the kept phases (row-major (m, 7) order) as offsets into the (m, 38) buffer: each column
-    # block is then one gather of the kept phases (no strided copy of every phase, then a mask)
-    buf = np.ascontiguousarray(prof.buf)
-    width = buf.shape[1]
-    keep = np.flatnonzero(buf[:, 0:7] > 0.0)
+    # the kept phases in time order (row-major (m, 7)) as offsets into the axis-major table:
+    # row r's phase k of the column block c is (c + k)·m + r, so each value is one gather that
+    # stays within its block (no strided copy of every phase, then a mask)
+    cols = prof.axis_major()
+    m = cols.shape[1]
+    keep = np.flatnonzero(transposed(cols[0:7] > 0.0))
     row = keep // 7
-    at = row * width + (keep - 7 * row)  # row's phase k: column k of the t block
-    flat = buf.ravel()
-    dur = np.take(flat, at)  # t
-    s0 = np.take(vl.s_mm[chain[:-1]], row) + np.take(flat, at + 14)  # p: piece start + phase start
-    v0 = np.take(flat, at + 22)
-    a0 = np.take(flat, at + 30)
-    jj = np.take(flat, at + 7)
+    at = (keep - 7 * row) * m + row  # in the t block
+    flat = cols.ravel()
+    dur = np.take(flat, at)
+    s0 = np.take(vl.s_mm[chain[:-1]], row) + np.take(flat, at + 14 * m)  # piece start + phase start
+    v0 = np.take(flat, at + 22 * m)
+    a0 = np.take(flat, at + 30 * m)
+    jj = np.take(flat, at + 7 * m)
     t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
     return t0, s0, v0, a0, jj, dur
