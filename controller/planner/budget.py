@@ -24,12 +24,22 @@ from controller.planner.types import PathSamples, PlannerLimits
 
 def min3(x: np.ndarray) -> np.ndarray:
     """Minimum over the first axis of a (3, M) array."""
-    return np.minimum(np.minimum(x[0], x[1]), x[2])
+    return _reduce3(np.minimum, x)
 
 
 def max3(x: np.ndarray) -> np.ndarray:
     """Maximum over the first axis of a (3, M) array."""
-    return np.maximum(np.maximum(x[0], x[1]), x[2])
+    return _reduce3(np.maximum, x)
+
+
+def _reduce3(ufunc, x) -> np.ndarray:
+    """ufunc(ufunc(x[0], x[1]), x[2]), the second step into the first one's result when it can
+    hold it (the same operations, one array less)."""
+    out = ufunc(x[0], x[1])
+    last = x[2]
+    if isinstance(out, np.ndarray) and out.shape == np.shape(last) and out.dtype == np.result_type(out, last):
+        return ufunc(out, last, out=out)
+    return ufunc(out, last)
 
 
 def transposed(x: np.ndarray, block_rows: int = 2048) -> np.ndarray:
@@ -48,7 +58,11 @@ def transposed(x: np.ndarray, block_rows: int = 2048) -> np.ndarray:
 
 def which3(x: np.ndarray, best: np.ndarray) -> np.ndarray:
     """Axis index (0, 1, 2) where the (3, M) array ``x`` equals ``best`` (M,)."""
-    return np.where(x[0] == best, 0, np.where(x[1] == best, 1, 2)).astype(np.int8)
+    first, second = x[0] == best, x[1] == best
+    out = np.full(first.shape, 2, dtype=np.int8)  # np.where(first, 0, np.where(second, 1, 2))
+    np.copyto(out, 1, where=second)
+    np.copyto(out, 0, where=first)
+    return out
 
 
 def _col(values) -> np.ndarray:

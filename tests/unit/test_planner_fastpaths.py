@@ -223,3 +223,18 @@ def test_smooth_caps_on_curved_samples_only_combine_the_same(tol):
         want = _combine(_smooth_caps_plain(limits, budget, a_path))
     for g, w in zip(got, want):
         assert np.array_equal(g, w, equal_nan=True)
+
+
+def test_three_axis_helpers_are_the_plain_expressions():
+    from controller.planner.budget import max3, min3, which3
+
+    rng = np.random.default_rng(7)
+    x = rng.choice([0.0, 1.0, 2.0, np.inf, np.nan], (3, 500))
+    assert np.array_equal(min3(x), np.minimum(np.minimum(x[0], x[1]), x[2]), equal_nan=True)
+    assert np.array_equal(max3(x), np.maximum(np.maximum(x[0], x[1]), x[2]), equal_nan=True)
+    best = max3(x)
+    want = np.where(x[0] == best, 0, np.where(x[1] == best, 1, 2)).astype(np.int8)
+    got = which3(x, best)
+    assert got.dtype == np.int8 and np.array_equal(got, want)
+    assert np.array_equal(max3(np.ones((3, 1)) * [[1.0], [3.0], [2.0]]), [3.0])  # (3, 1) columns
+    assert np.array_equal(min3(x[:, :1] * np.ones((3, 4))), np.minimum(np.minimum(x[0, :1], x[1, :1]), x[2, :1]) * np.ones(4), equal_nan=True)
