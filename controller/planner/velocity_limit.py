@@ -172,14 +172,19 @@ def _combine(caps) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _erode(v: np.ndarray, reason: np.ndarray, axis: np.ndarray):
-    """Min over each sample and its two neighbours (keeps the reason of the minimum)."""
-    idx = np.arange(v.size)
-    best = idx.copy()
-    for shift in (-1, 1):
-        other = np.clip(idx + shift, 0, v.size - 1)
-        better = v[other] < v[best]
-        best = np.where(better, other, best)
-    return v[best], reason[best], axis[best]
+    """Min over each sample and its two neighbours (keeps the reason of the minimum).
+
+    The left neighbour replaces a sample where it is lower, then the right one where it is
+    lower than that (ties keep the earlier choice), on shifted views instead of index gathers.
+    """
+    out = [v.copy(), reason.copy(), axis.copy()]
+    left = v[:-1] < v[1:]  # sample i's left neighbour is lower
+    for o, x in zip(out, (v, reason, axis)):
+        np.copyto(o[1:], x[:-1], where=left)
+    right = v[1:] < out[0][:-1]  # sample i's right neighbour is lower than the choice so far
+    for o, x in zip(out, (v, reason, axis)):
+        np.copyto(o[:-1], x[1:], where=right)
+    return tuple(out)
 
 
 def _feed_cap(samples: PathSamples) -> np.ndarray:

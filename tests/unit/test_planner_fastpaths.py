@@ -238,3 +238,19 @@ def test_three_axis_helpers_are_the_plain_expressions():
     assert got.dtype == np.int8 and np.array_equal(got, want)
     assert np.array_equal(max3(np.ones((3, 1)) * [[1.0], [3.0], [2.0]]), [3.0])  # (3, 1) columns
     assert np.array_equal(min3(x[:, :1] * np.ones((3, 4))), np.minimum(np.minimum(x[0, :1], x[1, :1]), x[2, :1]) * np.ones(4), equal_nan=True)
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 500])
+def test_erode_is_the_index_form(n):
+    from controller.planner.velocity_limit import _erode
+
+    rng = np.random.default_rng(n)
+    v = rng.choice([1.0, 2.0, 3.0, np.inf, np.nan], n)
+    reason, axis = rng.integers(0, 9, n).astype(np.int8), rng.integers(-1, 3, n).astype(np.int8)
+    idx = np.arange(n)
+    best = idx.copy()
+    for shift in (-1, 1):
+        other = np.clip(idx + shift, 0, max(n - 1, 0))
+        best = np.where(v[other] < v[best], other, best)
+    for got, want in zip(_erode(v, reason, axis), (v[best], reason[best], axis[best])):
+        assert got.dtype == want.dtype and np.array_equal(got, want, equal_nan=True)
