@@ -312,8 +312,7 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
         else:
             raise PlannerInternalError("SOFT planner: refinement did not converge",
                                        s_mm=float(vl.s_mm[inserts[0]]))
-        prof = tables.assemble()
-        prof = PieceTable(prof.buf.shape[0], prof.buf, cols=transposed(prof.buf))  # read axis-major from here on
+        prof = tables.assemble()  # axis-major from here on
         check_monotone(prof, d)
     except PlannerInternalError as exc:
         if exc.s_mm is None and exc.piece is not None:  # piece k starts at critical point k
@@ -376,14 +375,21 @@ class _RoundTables:
         row[fresh] = np.arange(fresh.size)
         self.table, self.row = table, row
 
-    def assemble(self) -> PieceTable:
-        """The current chain's pieces as one table (rows in chain order)."""
-        buf = np.empty((self.size, PieceTable.WIDTH))
+    def assemble(self, block_rows: int = 2048) -> PieceTable:
+        """The current chain's pieces as one table (rows in chain order), stored axis-major.
+
+        The rows are gathered and transposed block by block straight into the (38, m) array
+        (``PieceTable.axis_major``), so the only large allocation is that array (a fresh page
+        costs more than the copy here); ``buf`` is its transposed view.
+        """
+        m = self.size
+        cols = np.empty((PieceTable.WIDTH, m))
         for t_id, tab in enumerate(self.tables):
             sel = np.flatnonzero(self.table == t_id)
-            if sel.size:
-                buf[sel] = np.take(tab.buf, np.take(self.row, sel), axis=0)
-        return PieceTable(self.size, buf)
+            rows = np.take(self.row, sel)
+            for i in range(0, sel.size, block_rows):
+                cols[:, sel[i:i + block_rows]] = np.take(tab.buf, rows[i:i + block_rows], axis=0).T
+        return PieceTable(m, cols.T, cols=cols)
 
 
 def _flatten(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable):
