@@ -24,15 +24,20 @@ from __future__ import annotations
 import numpy as np
 import ruckig
 
-from controller.planner.budget import AxisBudget
+from controller.planner.budget import AxisBudget, transposed
 from controller.planner.types import PlannerInternalError, VelocityLimit
 
 
-def range_reduce(ufunc, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, fill: float) -> np.ndarray:
-    """ufunc.reduce of x over each inclusive index range [lo_k, hi_k] (vectorised, any order)."""
+def range_reduce(ufunc, x: np.ndarray, lo: np.ndarray, hi: np.ndarray, fill: float,
+                 x_filled: np.ndarray | None = None) -> np.ndarray:
+    """ufunc.reduce of x over each inclusive index range [lo_k, hi_k] (vectorised, any order).
+
+    ``x_filled``: ``np.append(x, fill)`` if already made (callers reducing the same x again and
+    again save the copy).
+    """
     idx = np.empty(2 * lo.size, dtype=np.int64)
     idx[0::2], idx[1::2] = lo, hi + 1
-    return ufunc.reduceat(np.append(x, fill), idx)[0::2]
+    return ufunc.reduceat(np.append(x, fill) if x_filled is None else x_filled, idx)[0::2]
 
 
 class PieceTable:
@@ -44,10 +49,13 @@ class PieceTable:
 
     WIDTH = 38
 
-    def __init__(self, m: int, buf: np.ndarray | None = None):
+    def __init__(self, m: int, buf: np.ndarray | None = None, cols: np.ndarray | None = None):
         self.buf = np.zeros((m, self.WIDTH)) if buf is None else buf
         b = self.buf
         self.t, self.j, self.p, self.v, self.a = b[:, 0:7], b[:, 7:14], b[:, 14:22], b[:, 22:30], b[:, 30:38]
+        # ``cols``: the same rows axis-major (38, m), if already made: ``axis_major()`` returns
+        # it, so the table must not change afterwards (the SOFT planner's final table)
+        self._cols = cols
 
     def take(self, other: "PieceTable", rows_new: np.ndarray, rows_old: np.ndarray) -> None:
         self.buf[rows_new] = np.take(other.buf, rows_old, axis=0)
@@ -55,7 +63,9 @@ class PieceTable:
     def axis_major(self, cols: np.ndarray | None = None) -> np.ndarray:
         """The whole buffer as (38, m), contiguous per column (``cols`` if given: the block
         ``solve_piece`` returned for this table)."""
-        return cols if cols is not None else np.ascontiguousarray(self.buf.T)
+        if cols is not None:
+            return cols
+        return self._cols if self._cols is not None else transposed(self.buf)
 
     def rows(self, rows: np.ndarray) -> "PieceTable":
         """A copy of rows ``rows`` as a table of its own."""
@@ -105,41 +115,134 @@ class Ruckig1D:
             prof.v[rows], prof.a[rows] = out_v, out_a
 
 
-def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, pieces: np.ndarray,
-                   active: np.ndarray):
-    """Samples covering each active phase of ``prof``'s rows, the pieces ``pieces`` (bracketing
-    samples included).
+def _phase_ranges(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, pieces: np.ndarray):
+    """Sample index ranges covering each phase of ``prof``'s rows, the pieces ``pieces``
+    (bracketing samples included).
 
-    ``active`` (r, 7) marks the phases that accelerate or jerk (a cruise needs no budget).
-    Returns (idx, None, first, counts): sample indices (T,), where each phase's run (phases in
-    row-major (r, 7) order) starts in ``idx`` and its length (r·7,); per-phase values reach the
-    samples with ``np.repeat(values, counts)``.
+    Returns lo, hi (r·7,), phases in row-major (r, 7) order: phase k of row i covers samples
+    lo[7i + k] .. hi[7i + k] (hi >= lo).
     """
     s = vl.s_mm
     c_lo = chain[pieces]
     s_lo, s_hi = s[c_lo][:, None], s[chain[pieces + 1]][:, None]
     p = prof.p
     if np.all(p[:, 0] == 0.0):  # phase 0 starts at the chain point itself: no search for it
-        bounds = np.clip(s_lo + p[:, 1:], s_lo, s_hi)  # phase k runs to bounds[:, k]
+        bounds = s_lo + p[:, 1:]
+        np.maximum(bounds, s_lo, out=bounds)  # np.clip(bounds, s_lo, s_hi): phase k runs to bounds[:, k]
+        np.minimum(bounds, s_hi, out=bounds)
         right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
+        # s[c_lo] <= bound <= s[c_hi], so c_lo + 1 <= right <= c_hi + 1: right - 1 is a sample
         # side="left" from side="right": one less where the bound is a sample (s strictly increases)
-        left = right - (s[np.maximum(right - 1, 0)] == bounds)
+        left = right - (s[right - 1] == bounds)
         lo = np.empty(right.shape, dtype=right.dtype)
         lo[:, 0] = c_lo  # searchsorted(s, s[c], "right") - 1
-        lo[:, 1:] = np.maximum(right[:, :6] - 1, 0)
+        lo[:, 1:] = right[:, :6] - 1
         lo = lo.ravel()
-        hi = np.maximum(np.minimum(left, s.size - 1).ravel(), lo)
+        hi = np.maximum(np.minimum(left, s.size - 1).ravel(), lo)  # (a NaN bound searches to N)
     else:
         bounds = np.clip(s_lo + p, s_lo, s_hi)  # phase k runs from bounds[:, k] to bounds[:, k + 1]
         right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
         left = right - (s[np.maximum(right - 1, 0)] == bounds)
         lo = np.maximum(right[:, :7] - 1, 0).ravel()
         hi = np.maximum(np.minimum(left[:, 1:], s.size - 1).ravel(), lo)
+    return lo, hi
+
+
+def _phase_samples(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, pieces: np.ndarray,
+                   active: np.ndarray):
+    """Samples covering each active phase of ``prof``'s rows, the pieces ``pieces`` (bracketing
+    samples included: ``_phase_ranges``).
+
+    ``active`` (r, 7) marks the phases that accelerate or jerk (a cruise needs no budget).
+    Returns (idx, None, first, counts): sample indices (T,), where each phase's run (phases in
+    row-major (r, 7) order) starts in ``idx`` and its length (r·7,); per-phase values reach the
+    samples with ``np.repeat(values, counts)``.
+    """
+    lo, hi = _phase_ranges(vl, chain, prof, pieces)
     counts = np.where(active.ravel(), hi - lo + 1, 0)
     ends = np.cumsum(counts)
     first = np.concatenate([[0], ends[:-1]])
     idx = np.arange(int(ends[-1]) if ends.size else 0) + np.repeat(lo - first, counts)
     return idx, None, first, counts
+
+
+def _ranges_fast(budget: AxisBudget) -> bool:
+    """True if the phase budgets can be reduced over sample ranges (``_phase_limits_fixed``):
+    the fixed split, on a whole-path budget."""
+    return not budget.adaptive and isinstance(budget, AxisBudget)
+
+
+def _phase_ranges_axis_major(vl: VelocityLimit, chain: np.ndarray, cols: np.ndarray, pieces: np.ndarray):
+    """``_phase_ranges`` of a table given axis-major (``PieceTable.axis_major``, (38, r)), as
+    phase-major (7, r) arrays lo, hi (the same values: lo[k, i] is row i's phase k).
+
+    Phase-major, the per-phase values (7, r) stay contiguous per phase, and the reductions over
+    a row's seven phases become element-wise operations on seven contiguous rows.
+    """
+    s = vl.s_mm
+    c_lo = chain[pieces]
+    s_lo, s_hi = s[c_lo], s[chain[pieces + 1]]
+    p = cols[14:22]  # (8, r): the phase boundaries' positions
+    if np.all(p[0] == 0.0):  # phase 0 starts at the chain point itself: no search for it
+        bounds = p[1:] + s_lo
+        np.maximum(bounds, s_lo, out=bounds)  # np.clip(bounds, s_lo, s_hi): phase k runs to bounds[k]
+        np.minimum(bounds, s_hi, out=bounds)
+        right = _search_right(s, bounds, s_lo, c_lo + 1)
+        # s[c_lo] <= bound, so right >= c_lo + 1 (a NaN bound searches to N): right - 1 is a sample;
+        # side="left" from side="right": one less where the bound is a sample (s strictly increases)
+        left = right - (s[right - 1] == bounds)
+        lo = np.empty(right.shape, dtype=right.dtype)
+        lo[0] = c_lo  # searchsorted(s, s[c], "right") - 1
+        lo[1:] = right[:6] - 1
+        hi = np.maximum(np.minimum(left, s.size - 1), lo)
+    else:
+        bounds = np.clip(p + s_lo, s_lo, s_hi)  # phase k runs from bounds[k] to bounds[k + 1]
+        right = np.searchsorted(s, bounds.ravel(), side="right").reshape(bounds.shape)
+        left = right - (s[np.maximum(right - 1, 0)] == bounds)
+        lo = np.maximum(right[:7] - 1, 0)
+        hi = np.maximum(np.minimum(left[1:], s.size - 1), lo)
+    return lo, hi
+
+
+def _search_right(s: np.ndarray, bounds: np.ndarray, before: np.ndarray, before_right: np.ndarray) -> np.ndarray:
+    """``np.searchsorted(s, bounds, side="right")`` for phase bounds (7, r), searching only the
+    bounds that differ from the one before (a phase of zero duration ends where the previous one
+    does: about a third of them); the row before the first is ``before`` (r,), whose answer is
+    ``before_right``.  Equal keys have equal answers, so this gives the same indices.
+    """
+    prev = np.empty_like(bounds)
+    prev[0], prev[1:] = before, bounds[:-1]
+    need = bounds != prev  # (a NaN bound is searched)
+    at = np.flatnonzero(need)
+    right = np.empty(bounds.shape, dtype=np.int64)
+    right.ravel()[at] = np.searchsorted(s, bounds.ravel()[at], side="right")
+    last = before_right
+    for k in range(bounds.shape[0]):
+        np.copyto(right[k], last, where=~need[k])
+        last = right[k]
+    return right
+
+
+def _phase_limits_fixed(budget: AxisBudget, vl: VelocityLimit, chain: np.ndarray, prof: PieceTable,
+                        pieces: np.ndarray, active: np.ndarray, v_top: np.ndarray, cols: np.ndarray | None = None):
+    """Fixed split: the lowest acceleration and jerk budget over each active phase (r, 7), mm/s²
+    and mm/s³ (inf for the others), at the phase's top speed ``v_top`` (r, 7).
+
+    The same numbers as ``_phase_budget`` on ``_phase_samples`` (and the jerk budget reduced
+    likewise), reduced over the phases' sample ranges in place (``AxisBudget.range_min_fixed``)
+    instead of over gathered samples.  Computed phase-major: the results are (r, 7) views of
+    contiguous (7, r) arrays, like ``_phase_use``'s (``cols``: the table axis-major, if made).
+    """
+    lo, hi = _phase_ranges_axis_major(vl, chain, prof.axis_major(cols), pieces)
+    active = np.ascontiguousarray(active.T).ravel()
+    act = np.flatnonzero(active)
+    a_lim, j_lim = np.empty(lo.size), np.empty(lo.size)
+    a_lim[~active] = np.inf  # phases without samples
+    j_lim[~active] = np.inf
+    if act.size:
+        a_lim[act], j_lim[act] = budget.range_min_fixed(np.take(lo, act), np.take(hi, act),
+                                                        np.take(np.ascontiguousarray(v_top.T), act))
+    return a_lim.reshape(lo.shape).T, j_lim.reshape(lo.shape).T
 
 
 def _sel(prof: PieceTable, rows) -> np.ndarray:
@@ -150,7 +253,7 @@ def _sel(prof: PieceTable, rows) -> np.ndarray:
 def phase_top_speed(prof: PieceTable, rows: np.ndarray | None = None) -> np.ndarray:
     """Top speed of each phase (r, 7) of pieces ``rows`` (an acceleration zero inside counts);
     every row for ``rows = None``."""
-    b = prof.axis_major() if rows is None else np.ascontiguousarray(_sel(prof, rows).T)
+    b = prof.axis_major() if rows is None else transposed(_sel(prof, rows))
     return _top_speed(b[0:7], b[7:14], b[22:29], b[23:30], b[30:37]).T  # on contiguous (7, r) columns
 
 
@@ -205,10 +308,14 @@ def _fits(budget: AxisBudget, vl, chain, prof: PieceTable, pieces: np.ndarray, t
     """True per row of ``prof`` (the pieces ``pieces``) if every phase keeps the axes within
     limits at the speeds it really has (and, with ``top``, each row's top speed)."""
     v_top, up, down, jerk, live = _phase_use(prof, cols)
-    samples = _phase_samples(vl, chain, prof, pieces, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
-    local = budget.at(samples[0])
-    a_lim = _phase_budget(local, samples, v_top)
-    j_lim = _phase_budget(local, samples, v_top, np.maximum(up, down))
+    active = (up > 0.0) | (down > 0.0) | (jerk > 0.0)
+    if _ranges_fast(budget):
+        a_lim, j_lim = _phase_limits_fixed(budget, vl, chain, prof, pieces, active, v_top, cols)
+    else:
+        samples = _phase_samples(vl, chain, prof, pieces, active)
+        local = budget.at(samples[0])
+        a_lim = _phase_budget(local, samples, v_top)
+        j_lim = _phase_budget(local, samples, v_top, np.maximum(up, down))
     tol = 1.0 + 1e-9
     ok = ~live | ((up <= a_lim * tol) & (down <= a_lim * tol) & (jerk <= j_lim * tol))
     fit = np.all(ok, axis=1) & _monotone(prof, None, cols)
@@ -293,17 +400,41 @@ def _peak_distance(v0, v1, du, dd, a_up, a_down, j):
 
 def _peak_distance_k(v0, v1, du, dd, j, a_up, a_down, a_up2, a_down2, a_up_j, a_down_j, inv_up, inv_down):
     """``_peak_distance`` with the terms that depend on the limits alone passed in (a_up²,
-    a_down², a_up/j, a_down/j, 1/a_up, 1/a_down): the same expressions, the same numbers."""
+    a_down², a_up/j, a_down/j, 1/a_up, 1/a_down): the same expressions, the same numbers.
+
+    Evaluated in place where it can be (``peak_changes`` calls it in every Newton iteration):
+    each operation is the one ``_peak_distance`` does, in the same order (a product's operand
+    order does not change its value).
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
         du_j, dd_j = du * j, dd * j
         short_up, short_dn = du_j <= a_up2, dd_j <= a_down2
-        t_up = np.where(short_up, 2.0 * np.sqrt(du / j), du / a_up + a_up_j)
-        t_dn = np.where(short_dn, 2.0 * np.sqrt(dd / j), dd / a_down + a_down_j)
-        dt_up = np.where(short_up, 1.0 / np.sqrt(du_j), inv_up)
-        dt_dn = np.where(short_dn, 1.0 / np.sqrt(dd_j), inv_down)
-    up_mean, dn_mean = v0 + 0.5 * du, v1 + 0.5 * dd
-    dist = up_mean * t_up + dn_mean * t_dn
-    slope = 0.5 * (t_up + t_dn) + up_mean * dt_up + dn_mean * dt_dn
+        t_up, t_dn = du / a_up, dd / a_down
+        t_up += a_up_j  # du / a_up + a_up / j
+        t_dn += a_down_j
+        root = np.divide(du, j)
+        np.sqrt(root, out=root)
+        root *= 2.0  # 2 sqrt(du / j)
+        np.copyto(t_up, root, where=short_up)
+        np.divide(dd, j, out=root)
+        np.sqrt(root, out=root)
+        root *= 2.0
+        np.copyto(t_dn, root, where=short_dn)
+        np.sqrt(du_j, out=du_j)
+        np.divide(1.0, du_j, out=du_j)  # 1 / sqrt(du j)
+        dt_up = np.where(short_up, du_j, inv_up)
+        np.sqrt(dd_j, out=dd_j)
+        np.divide(1.0, dd_j, out=dd_j)
+        dt_dn = np.where(short_dn, dd_j, inv_down)
+    up_mean, dn_mean = 0.5 * du, 0.5 * dd
+    up_mean += v0  # v0 + 0.5 du
+    dn_mean += v1
+    dist = up_mean * t_up
+    dist += np.multiply(dn_mean, t_dn, out=root)  # up_mean t_up + dn_mean t_dn
+    slope = np.add(t_up, t_dn, out=t_up)
+    slope *= 0.5
+    slope += np.multiply(up_mean, dt_up, out=dt_up)
+    slope += np.multiply(dn_mean, dt_dn, out=dt_dn)  # 0.5 (t_up + t_dn) + up_mean dt_up + dn_mean dt_dn
     return dist, slope
 
 
@@ -348,12 +479,13 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
     for _ in range(iterations):
         c_dist, c_w0, c_w1, c_jj, c_tol, gap, rising = c[:7]
         y2 = yl * yl
-        cu, cd = np.where(rising, y2 + gap, y2), np.where(rising, y2, y2 + gap)
+        y2_gap = y2 + gap
+        cu, cd = np.where(rising, y2_gap, y2), np.where(rising, y2, y2_gap)
         f, fp = _peak_distance_k(c_w0, c_w1, cu, cd, c_jj, *c[7:])
-        f = f - c_dist
+        f -= c_dist
         below = f <= 0.0
-        y_lo = np.where(below, yl, y_lo)
-        y_hi = np.where(below, y_hi, yl)
+        np.copyto(y_lo, yl, where=below)  # the bracket's own arrays (never shared): in place
+        np.copyto(y_hi, yl, where=~below)
         going = (np.abs(f) > c_tol) & (y_hi - y_lo > 1e-15 * y_hi)
         if act is not None:
             going &= act
@@ -361,8 +493,10 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
         if n_going == 0:
             break
         if n_going < 0.75 * going.size:
-            live, f, fp, yl, y_lo, y_hi = live[going], f[going], fp[going], yl[going], y_lo[going], y_hi[going]
-            c = [x[going] for x in c]
+            y_t[live] = yl  # the rows leaving keep their last y (written back only here and at the end)
+            keep = np.flatnonzero(going)  # one search for the 21 arrays
+            live, f, fp, yl, y_lo, y_hi = (np.take(x, keep) for x in (live, f, fp, yl, y_lo, y_hi))
+            c = [np.take(x, keep) for x in c]
             act = None
         elif n_going < going.size:
             act = going
@@ -371,7 +505,7 @@ def peak_changes(d, v0, v1, vmax, a_up, a_down, j, iterations: int = 60):
             inside = (step > y_lo) & (step < y_hi)
             y_new = np.where(inside, step, 0.5 * (y_lo + y_hi))
         yl = y_new if act is None else np.where(act, y_new, yl)
-        y_t[live] = yl
+    y_t[live] = yl
     du, dd = np.array(du), np.array(dd)
     du[todo], dd[todo] = _peak_changes(w0, w1, y_t)
     return du, dd
@@ -419,11 +553,14 @@ def solve_piece(ruck: Ruckig1D, prof: PieceTable, rows: np.ndarray, d, v0, v1, v
     cols = solve_peak(prof, rows, d, v0, v1, vmax, a_up, a_down, j)
     # rise and fall are monotone S-curves between speeds >= 0: the ends and durations decide
     sel = slice(None) if _all_rows(prof, rows) else rows
-    t = prof.t[sel]  # the buffer itself is checked (whatever wrote it)
-    ok = np.abs(prof.p[sel, 7] - d) <= 1e-9 * np.maximum(d, 1.0)
-    ok &= np.abs(prof.v[sel, 7] - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
-    ok &= (np.minimum(np.minimum(np.minimum(t[:, 0], t[:, 1]), np.minimum(t[:, 2], t[:, 3])),
-                      np.minimum(np.minimum(t[:, 4], t[:, 5]), t[:, 6])) >= 0.0)
+    if cols is not None:  # what solve_peak wrote into the rows, axis-major: contiguous columns
+        t, p_end, v_end = cols[0:7], cols[21], cols[29]
+    else:  # the buffer itself is checked (whatever wrote it)
+        t, p_end, v_end = prof.t[sel].T, prof.p[sel, 7], prof.v[sel, 7]
+    ok = np.abs(p_end - d) <= 1e-9 * np.maximum(d, 1.0)
+    ok &= np.abs(v_end - v1) <= 1e-9 * np.maximum(np.maximum(v0, v1), 1.0)
+    ok &= (np.minimum(np.minimum(np.minimum(t[0], t[1]), np.minimum(t[2], t[3])),
+                      np.minimum(np.minimum(t[4], t[5]), t[6])) >= 0.0)
     ok &= np.minimum(v0, v1) >= 0.0
     bad = np.flatnonzero(~ok)
     if bad.size:
@@ -437,7 +574,7 @@ _WORTH = 1.02  # re-plan a piece only if a local budget is at least 2 % above th
 
 
 def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np.ndarray,
-                prof: PieceTable, rows: np.ndarray, d, v, vmax, a, j) -> np.ndarray:
+                prof: PieceTable, rows: np.ndarray, d, v, vmax, a, j, at: np.ndarray | None = None) -> np.ndarray:
     """Plan pieces ``rows``, then give each phase the budget it has where and how fast it runs.
 
     First with the piece-wide limits at v_lim (always valid).  The path acceleration and jerk
@@ -449,12 +586,14 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     candidate is kept only if every phase fits at its own speeds (``_fits``) and it is faster.
 
     Returns the top speed of each solved piece (rows ``rows``): the largest
-    ``phase_top_speed``.
+    ``phase_top_speed``.  ``at``: the rows of ``prof`` to write the pieces ``rows`` to (default:
+    the same numbers).
     """
+    at = rows if at is None else at
     top = np.maximum(v[rows], v[rows + 1])
     step = (vmax[rows] <= top) & (top > 0.0)
     st = rows[step]
-    b = solve_step(prof, st, d[st], v[st], v[st + 1], a[st], j[st])
+    b = solve_step(prof, at[step], d[st], v[st], v[st + 1], a[st], j[st])
     out_top = np.empty(rows.size)
     out_top[step] = np.max(_top_speed(b[0:7], b[7:14], b[22:29], b[23:30], b[30:37]), axis=0)
     not_step = ~step
@@ -468,21 +607,27 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
     every = np.arange(rows.size)
     loc_cols = solve_piece(ruck, loc, every, d_r, v0_r, v1_r, vmax_r, a0, a0, j0)
     v_top, up, down, jerk, live = _phase_use(loc, loc_cols)
-    samples = _phase_samples(vl, chain, loc, rows, (up > 0.0) | (down > 0.0) | (jerk > 0.0))
-    local = budget.at(samples[0])
-    a_lim = _phase_budget(local, samples, v_top)
+    active = (up > 0.0) | (down > 0.0) | (jerk > 0.0)
+    if _ranges_fast(budget):  # the fixed split's jerk budget depends on neither v nor s̈: once
+        a_lim, j_fixed = _phase_limits_fixed(budget, vl, chain, loc, rows, active, v_top, loc_cols)
+    else:
+        samples = _phase_samples(vl, chain, loc, rows, active)
+        local = budget.at(samples[0])
+        a_lim = _phase_budget(local, samples, v_top)
     a_up = np.min(np.where(up > 0.0, a_lim, np.inf), axis=1)
     a_dn = np.min(np.where(down > 0.0, a_lim, np.inf), axis=1)
     a_up = np.where(np.isfinite(a_up), np.maximum(a_up, a0), a0)
     a_dn = np.where(np.isfinite(a_dn), np.maximum(a_dn, a0), a0)
-    best = loc.t.sum(axis=1)
+    # a sum over the 7 phases adds them in order in either layout (the same numbers)
+    best = loc.t.sum(axis=1) if loc_cols is None else loc_cols[0:7].sum(axis=0)
     loc_top = np.max(v_top, axis=1)
     # only the adaptive split makes the jerk budget depend on the acceleration used
-    _, _, first, counts = samples
     if budget.adaptive:
+        _, _, first, counts = samples
         jerk_at = local.jerk_at_speed(np.repeat(v_top.ravel(), counts))  # the jerk budget at each sample's speed
         row_counts = counts.reshape(-1, 7).sum(axis=1)
-    else:  # the fixed split's jerk budget depends on neither v nor s̈: reduce it once
+    elif not _ranges_fast(budget):  # the fixed split's jerk budget depends on neither v nor s̈: reduce it once
+        _, _, first, counts = samples
         j_fixed = _reduce_phases(local.jerk_mm_s3(None, None, None), first, counts, v_top.shape)
     for step in _ACCEL_STEPS if budget.adaptive else (1.0,):
         cu, cd = a0 + step * (a_up - a0), a0 + step * (a_dn - a0)
@@ -499,13 +644,13 @@ def solve_local(ruck: Ruckig1D, vl: VelocityLimit, budget: AxisBudget, chain: np
         cand = PieceTable(g.size)
         cand_cols = solve_piece(ruck, cand, np.arange(g.size), d_r[g], v0_r[g], v1_r[g], vmax_r[g], cu[g], cd[g],
                                 cj[g])
-        dur = cand.t.sum(axis=1)
+        dur = cand.t.sum(axis=1) if cand_cols is None else cand_cols[0:7].sum(axis=0)
         fit, cand_top = _fits(budget, vl, chain, cand, rows[g], top=True, cols=cand_cols)
         good = fit & (dur < best[g])
         best[g[good]] = dur[good]
         loc.buf[g[good]] = cand.buf[good]
         loc_top[g[good]] = cand_top[good]
-    prof.buf[rows] = loc.buf
+    prof.buf[at[not_step]] = loc.buf
     out_top[not_step] = loc_top
     return out_top
 
@@ -517,10 +662,15 @@ def speed_at(prof: PieceTable, rows: np.ndarray, rel_mm: np.ndarray) -> np.ndarr
     Newton (bisection fallback) on the cubic s(τ) for jerk phases, started from the
     constant-acceleration time.
     """
-    p = prof.p[rows]
-    k = np.sum(p[:, 1:7] <= rel_mm[:, None], axis=1)
-    p0 = p[np.arange(rows.size), k]
-    v0, a0, jk, tk = prof.v[rows, k], prof.a[rows, k], prof.j[rows, k], prof.t[rows, k]
+    # flat offsets into the (m, 38) buffer: row r's column c is r·38 + c (one gather per value)
+    flat = np.ascontiguousarray(prof.buf).ravel()
+    base = rows * prof.buf.shape[1]
+    k = (np.take(flat, base + 15) <= rel_mm).astype(np.int64)  # phases starting at or before rel
+    for col in range(16, 21):
+        k += np.take(flat, base + col) <= rel_mm
+    at = base + k
+    p0 = np.take(flat, at + 14)
+    v0, a0, jk, tk = np.take(flat, at + 22), np.take(flat, at + 30), np.take(flat, at + 7), np.take(flat, at)
     x = np.maximum(rel_mm - p0, 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         root = np.sqrt(np.maximum(v0 * v0 + 2.0 * a0 * x, 0.0))
@@ -553,8 +703,9 @@ def _cubic_time(p0, v0, a0, j, t_end, target, start=None):
         if not np.any(going):
             break
         if not np.all(going):
-            live, tl, f = live[going], tl[going], f[going]
-            c = [x[going] for x in c]
+            keep = np.flatnonzero(going)  # one search for the 11 arrays
+            live, tl, f = np.take(live, keep), np.take(tl, keep), np.take(f, keep)
+            c = [np.take(x, keep) for x in c]
             p0l, v0l, a0l, jl, tg, tol, lo, hi = c
         lo = np.where(f <= 0.0, tl, lo)
         hi = np.where(f >= 0.0, tl, hi)
@@ -570,7 +721,7 @@ def _cubic_time(p0, v0, a0, j, t_end, target, start=None):
 def _monotone(prof: PieceTable, rows: np.ndarray, cols: np.ndarray | None = None) -> np.ndarray:
     """Per piece: never reverses (v >= 0) and ends at its target distance."""
     # axis-major: contiguous (7, r) phase columns
-    b = prof.axis_major(cols) if rows is None else np.ascontiguousarray(_sel(prof, rows).T)
+    b = prof.axis_major(cols) if rows is None else transposed(_sel(prof, rows))
     t, j = b[0:7], b[7:14]
     v0, a0 = b[22:29], b[30:37]
     with np.errstate(divide="ignore", invalid="ignore"):

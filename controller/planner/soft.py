@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.planner.budget import AxisBudget
+from controller.planner.budget import AxisBudget, transposed
 from controller.planner.pieces import (
     PieceTable,
     Ruckig1D,
@@ -113,17 +113,19 @@ def _match(n: int, chain: np.ndarray, old_chain: np.ndarray) -> tuple[np.ndarray
     return same, np.maximum(pos[:-1], 0)
 
 
-def _piece_limits(vl: VelocityLimit, chain: np.ndarray, match=None, old=None):
+def _piece_limits(vl: VelocityLimit, chain: np.ndarray, match=None, old=None, filled=None):
     """Per piece between chain points: distance, a, j (min over the piece), v_max (max).
 
     Given ``match`` (``_match`` of the previous chain) and the previous result ``old``
     (d, a, j, vmax), the pieces of the previous chain are copied and only the new ones reduced.
+    ``filled``: ``_filled(vl)`` if already made (reused across the rounds).
     """
     lo, hi = chain[:-1], chain[1:]
+    a_f, j_f, v_f = _filled(vl) if filled is None else filled
     if match is None:
-        a = range_reduce(np.minimum, vl.a_path_mm_s2, lo, hi, np.inf)
-        j = range_reduce(np.minimum, vl.j_path_mm_s3, lo, hi, np.inf)
-        vmax = range_reduce(np.maximum, vl.v_mm_s, lo, hi, 0.0)
+        a = range_reduce(np.minimum, vl.a_path_mm_s2, lo, hi, np.inf, a_f)
+        j = range_reduce(np.minimum, vl.j_path_mm_s3, lo, hi, np.inf, j_f)
+        vmax = range_reduce(np.maximum, vl.v_mm_s, lo, hi, 0.0, v_f)
         vmax = np.where(*_vmax_fill(vl, vmax))
         return vl.s_mm[hi] - vl.s_mm[lo], a, j, vmax
     same, src = match
@@ -132,10 +134,15 @@ def _piece_limits(vl: VelocityLimit, chain: np.ndarray, match=None, old=None):
     a, j, vmax = np.take(a_old, src), np.take(j_old, src), np.take(vmax_old, src)
     if new.size:
         lo_n, hi_n = lo[new], hi[new]
-        a[new] = range_reduce(np.minimum, vl.a_path_mm_s2, lo_n, hi_n, np.inf)
-        j[new] = range_reduce(np.minimum, vl.j_path_mm_s3, lo_n, hi_n, np.inf)
-        vmax[new] = np.where(*_vmax_fill(vl, range_reduce(np.maximum, vl.v_mm_s, lo_n, hi_n, 0.0)))
+        a[new] = range_reduce(np.minimum, vl.a_path_mm_s2, lo_n, hi_n, np.inf, a_f)
+        j[new] = range_reduce(np.minimum, vl.j_path_mm_s3, lo_n, hi_n, np.inf, j_f)
+        vmax[new] = np.where(*_vmax_fill(vl, range_reduce(np.maximum, vl.v_mm_s, lo_n, hi_n, 0.0, v_f)))
     return vl.s_mm[hi] - vl.s_mm[lo], a, j, vmax
+
+
+def _filled(vl: VelocityLimit) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """a_path, j_path and v_lim with ``_piece_limits``' fill values appended (for ``range_reduce``)."""
+    return np.append(vl.a_path_mm_s2, np.inf), np.append(vl.j_path_mm_s3, np.inf), np.append(vl.v_mm_s, 0.0)
 
 
 def _vmax_fill(vl: VelocityLimit, vmax: np.ndarray):
@@ -202,14 +209,17 @@ def _gentle_steps(vl: VelocityLimit) -> np.ndarray:
 
 
 def _violations(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, rows: np.ndarray,
-                gentle: np.ndarray, dense: bool = False, top: np.ndarray | None = None) -> np.ndarray:
+                gentle: np.ndarray, dense: bool = False, top: np.ndarray | None = None,
+                at: np.ndarray | None = None) -> np.ndarray:
     """Samples to insert as critical points where the plan is faster than v_lim (rule 6).
 
     Per violating piece its worst sample, plus every violating sample on a gentle stretch of
     v_lim (both neighbouring steps gentle), where a staircase of a = 0 steps can hug v_lim;
     with ``dense`` every violating sample.  ``top``: the rows' top speeds (the largest
-    ``phase_top_speed``) if known (``solve_local`` returns them).
+    ``phase_top_speed``) if known (``solve_local`` returns them).  ``at``: the rows of ``prof``
+    holding the pieces ``rows`` (default: the same numbers).
     """
+    at = rows if at is None else at
     lo, hi = chain[rows], chain[rows + 1]
     counts = hi - lo - 1
     total = int(counts.sum())
@@ -221,22 +231,36 @@ def _violations(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable, rows: np
     v_lim = vl.v_mm_s[q]
     # only samples whose v_lim is below the piece's top speed can be violated
     if top is None:
-        top = np.max(phase_top_speed(prof, rows), axis=1)
+        top = np.max(phase_top_speed(prof, at), axis=1)
     maybe = np.flatnonzero(v_lim < top[owner])
     owner, q, v_lim = owner[maybe], q[maybe], v_lim[maybe]
     if q.size == 0:
         return np.zeros(0, dtype=np.int64)
-    v_plan = speed_at(prof, rows[owner], vl.s_mm[q] - vl.s_mm[lo[owner]])
+    v_plan = speed_at(prof, at[owner], vl.s_mm[q] - vl.s_mm[lo[owner]])
     excess = v_plan - v_lim - (_V_TOL_REL * v_lim + _V_TOL_ABS)
     bad = excess > 0.0
     if not np.any(bad):
         return np.zeros(0, dtype=np.int64)
     ratio = np.where(bad, excess / np.maximum(v_lim, 1e-9), -np.inf)
-    order = np.lexsort((ratio, owner))
-    last = np.flatnonzero(np.diff(np.concatenate([owner[order], [-1]])) != 0)
-    worst = order[last][bad[order[last]]]
+    worst = _last_max_per_run(owner, ratio)
+    worst = worst[bad[worst]]
     easy = bad & ((gentle[q - 1] & gentle[q]) | dense)
     return _union(vl.s_mm.size, q[worst], q[easy])
+
+
+def _last_max_per_run(owner: np.ndarray, ratio: np.ndarray) -> np.ndarray:
+    """Per run of equal ``owner`` (non-decreasing, as ``_violations`` builds it): the index of
+    the largest ``ratio`` (no NaN), the last one of equals; in run order.
+
+    What the last element of each run of ``np.lexsort((ratio, owner))`` is (a stable sort), by
+    two reductions instead of a sort.
+    """
+    n = owner.size
+    starts = np.flatnonzero(np.concatenate([[True], owner[1:] != owner[:-1]]))
+    run_max = np.maximum.reduceat(ratio, starts)
+    lengths = np.diff(np.append(starts, n))
+    at_max = ratio == np.repeat(run_max, lengths)
+    return np.maximum.reduceat(np.where(at_max, np.arange(n), -1), starts)
 
 
 def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
@@ -257,33 +281,38 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     ruck = Ruckig1D()
     gentle = _gentle_steps(vl)
     chain = initial_critical_points(vl.v_mm_s)
-    lims = _piece_limits(vl, chain)
+    filled = _filled(vl)
+    lims = _piece_limits(vl, chain, filled=filled)
     d, a, j, _ = lims
     memo: list = []
     v = s_curve_passes(vl.v_mm_s[chain], d, a, j, out_memo=memo)
     keep = (v >= vl.v_mm_s[chain]) | (vl.v_mm_s[chain] <= 0.0)
     keep[[0, -1]] = True
     lims_chain, chain = chain, chain[keep]
-    old_chain, old_v, prof = np.zeros(0, dtype=np.int64), np.zeros(0), PieceTable(0)
+    old_chain, old_v = np.zeros(0, dtype=np.int64), np.zeros(0)
+    tables = _RoundTables()
     try:
         for round_no in range(_ROUNDS_MAX):
             match = _match(vl.s_mm.size, chain, lims_chain)  # pieces of the previous chain
-            lims = _piece_limits(vl, chain, match, lims)
+            lims = _piece_limits(vl, chain, match, lims, filled)
             lims_chain = chain
             d, a, j, vmax = lims
             old_memo, memo = memo, []
             v = s_curve_passes(vl.v_mm_s[chain], d, a, j, match, old_memo, memo)
             # match compares with the previous round's chain (old_chain, once there is one)
-            new_prof, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, prof, match)
-            top = solve_local(ruck, vl, budget, chain, new_prof, fresh, d, v, vmax, a, j)
-            inserts = _violations(vl, chain, new_prof, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE, top=top)
-            old_chain, old_v, prof = chain, v, new_prof
+            src, fresh = _carry_over(vl.s_mm.size, chain, v, old_chain, old_v, tables.size, match)
+            tab, at = PieceTable(fresh.size), np.arange(fresh.size)  # the fresh pieces' own table
+            top = solve_local(ruck, vl, budget, chain, tab, fresh, d, v, vmax, a, j, at=at)
+            tables.advance(chain.size - 1, src, fresh, tab)
+            inserts = _violations(vl, chain, tab, fresh, gentle, dense=round_no >= _ROUNDS_SPARSE, top=top, at=at)
+            old_chain, old_v = chain, v
             if inserts.size == 0:
                 break
             chain = _union(vl.s_mm.size, chain, inserts)
         else:
             raise PlannerInternalError("SOFT planner: refinement did not converge",
                                        s_mm=float(vl.s_mm[inserts[0]]))
+        prof = tables.assemble()  # axis-major from here on
         check_monotone(prof, d)
     except PlannerInternalError as exc:
         if exc.s_mm is None and exc.piece is not None:  # piece k starts at critical point k
@@ -292,38 +321,92 @@ def plan_soft(vl: VelocityLimit, budget: AxisBudget) -> tuple[np.ndarray, ...]:
     return _flatten(vl, chain, prof)
 
 
-def _carry_over(n: int, chain, v, old_chain, old_v, old_prof: PieceTable, match=None) -> tuple[PieceTable, np.ndarray]:
-    """The new round's table with the unchanged pieces copied from the previous round, and the
-    rows that need solving (their contents are placeholders: ``solve_local`` writes all of them).
+def _carry_over(n: int, chain, v, old_chain, old_v, old_m: int, match=None) -> tuple[np.ndarray | None, np.ndarray]:
+    """(src, fresh): per piece of the new chain its piece in the previous round's chain (valid
+    where the piece is carried over unchanged; None in the first round), and the pieces that
+    need solving (the others).  ``old_m``: the previous chain's piece count.
 
     ``match``: ``_match(n, chain, old_chain)`` if already made."""
     m = chain.size - 1
     if old_chain.size < 2:
-        return PieceTable(m), np.arange(m)
+        return None, np.arange(m)
     if match is not None:
         same_piece, src = match
         end = np.minimum(src + 1, old_v.size - 1)  # a piece of the old chain ends at src + 1
         same = same_piece & (np.take(old_v, src) == v[:-1]) & (np.take(old_v, end) == v[1:])
-        src = np.minimum(src, old_prof.buf.shape[0] - 1)
-        return PieceTable(m, np.take(old_prof.buf, src, axis=0)), np.flatnonzero(~same)
+        return np.minimum(src, old_m - 1), np.flatnonzero(~same)
     where = np.full(n, -1, dtype=np.int64)  # sample -> its position in the old chain
     where[old_chain] = np.arange(old_chain.size)
     pos = where[chain]
     known = pos >= 0
     same_v = known & (old_v[np.maximum(pos, 0)] == v)
     same = same_v[:-1] & same_v[1:] & (pos[1:] == pos[:-1] + 1)
-    src = np.minimum(np.maximum(pos[:-1], 0), old_prof.buf.shape[0] - 1)  # a whole-table gather
-    return PieceTable(m, np.take(old_prof.buf, src, axis=0)), np.flatnonzero(~same)
+    return np.minimum(np.maximum(pos[:-1], 0), old_m - 1), np.flatnonzero(~same)
+
+
+class _RoundTables:
+    """The pieces of the current chain as rows of the tables the rounds solved them in.
+
+    Each round solves only its fresh pieces, into a table of their own; a piece carried over
+    keeps pointing at the row that holds it, so no round copies the whole table (the rows are
+    gathered once, by ``assemble``, with the very values the rounds wrote).
+    """
+
+    def __init__(self):
+        self.tables: list[PieceTable] = []
+        self.table = np.zeros(0, dtype=np.int64)  # per piece: which table
+        self.row = np.zeros(0, dtype=np.int64)  # per piece: its row there
+
+    @property
+    def size(self) -> int:
+        """Pieces of the current chain."""
+        return self.row.size
+
+    def advance(self, m: int, src: np.ndarray | None, fresh: np.ndarray, tab: PieceTable) -> None:
+        """The next chain's m pieces: ``src`` (``_carry_over``) for the carried ones, rows of
+        ``tab`` for the ``fresh`` ones."""
+        t_id = len(self.tables)
+        self.tables.append(tab)
+        if src is None:
+            table, row = np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64)
+        else:
+            table, row = np.take(self.table, src), np.take(self.row, src)
+        table[fresh] = t_id
+        row[fresh] = np.arange(fresh.size)
+        self.table, self.row = table, row
+
+    def assemble(self, block_rows: int = 2048) -> PieceTable:
+        """The current chain's pieces as one table (rows in chain order), stored axis-major.
+
+        The rows are gathered and transposed block by block straight into the (38, m) array
+        (``PieceTable.axis_major``), so the only large allocation is that array (a fresh page
+        costs more than the copy here); ``buf`` is its transposed view.
+        """
+        m = self.size
+        cols = np.empty((PieceTable.WIDTH, m))
+        for t_id, tab in enumerate(self.tables):
+            sel = np.flatnonzero(self.table == t_id)
+            rows = np.take(self.row, sel)
+            for i in range(0, sel.size, block_rows):
+                cols[:, sel[i:i + block_rows]] = np.take(tab.buf, rows[i:i + block_rows], axis=0).T
+        return PieceTable(m, cols.T, cols=cols)
 
 
 def _flatten(vl: VelocityLimit, chain: np.ndarray, prof: PieceTable):
     """ruckig phases -> time-ordered constant-jerk pieces (zero-length phases removed)."""
-    dur = prof.t.ravel()
-    keep = dur > 0.0
-    s0 = (vl.s_mm[chain[:-1]][:, None] + prof.p[:, :7]).ravel()[keep]
-    v0 = prof.v[:, :7].ravel()[keep]
-    a0 = prof.a[:, :7].ravel()[keep]
-    jj = prof.j.ravel()[keep]
-    dur = dur[keep]
+    # the kept phases in time order (row-major (m, 7)) as offsets into the axis-major table:
+    # row r's phase k of the column block c is (c + k)·m + r, so each value is one gather that
+    # stays within its block (no strided copy of every phase, then a mask)
+    cols = prof.axis_major()
+    m = cols.shape[1]
+    keep = np.flatnonzero(transposed(cols[0:7] > 0.0))
+    row = keep // 7
+    at = (keep - 7 * row) * m + row  # in the t block
+    flat = cols.ravel()
+    dur = np.take(flat, at)
+    s0 = np.take(vl.s_mm[chain[:-1]], row) + np.take(flat, at + 14 * m)  # piece start + phase start
+    v0 = np.take(flat, at + 22 * m)
+    a0 = np.take(flat, at + 30 * m)
+    jj = np.take(flat, at + 7 * m)
     t0 = np.concatenate([[0.0], np.cumsum(dur)[:-1]])
     return t0, s0, v0, a0, jj, dur
