@@ -296,7 +296,7 @@ class PolylineIndex:
         if curve.n_segments == 0:
             raise ValueError("PolylineIndex: the curve needs at least one segment (2 vertices)")
         table = segment_table(curve)
-        a, d = table[0:3].T, table[3:6].T
+        d = table[3:6].T
         length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
         if piece_mm is None:
             positive = length[length > 0.0]
