@@ -2,8 +2,8 @@
 
 ``build_path_reference(blocks, settings)`` is what :func:`controller.path.build_path` computed
 before it read the blocks as columns (grouping, line lengths, layout along s, corner search,
-exact-stop flags): the same helpers for splines, arcs, blends and events, the per-block
-loops kept verbatim.  ``tests/unit/test_builder_fast.py`` checks that both give the same
+exact-stop flags): the same helpers for splines, arcs, blends, events and the joint geometry
+(given the per-block exact-stop flags computed here), the per-block loops kept verbatim.  ``tests/unit/test_builder_fast.py`` checks that both give the same
 Path, bit for bit, and raise the same errors.
 """
 
@@ -16,19 +16,19 @@ import struct
 import numpy as np
 
 from controller.errors import NcProgramError
-from controller.nc.blocks import Block, Motion, PathMode, SplineKind
+from controller.nc.blocks import Block, Motion, PathMode
 from controller.path.blend import (
     BLEND_KIND_CODE, ROUNDING_MODES, BlendSegment, blend_segments, plan_blend,
 )
-from controller.path.bsplines import build_bezier, build_bspline, build_nurbs_fanuc, build_nurbs_linuxcnc
 from controller.path.builder import (
-    _INTERPOLATING, _SPLINE_CODE, _event, _Group, _piece_tangent, _spline_pieces, _start_tangent,
+    _INTERPOLATING, _SPLINE_CODE, _build_spline, _event, _Group, _joints, _piece_tangent, _spline_pieces,
+    _start_tangent,
 )
 from controller.path.elements import ARC, CURVE, LINE, Geometry
 from controller.path.frenet import freeze
 from controller.path.interpolating import build_interpolating
 from controller.path.lines_arcs import ArcFamily, LineFamily, resolve_arc
-from controller.path.path import ElementTable, JointTable, Path, PathEvent
+from controller.path.path import ElementTable, Path, PathEvent
 from controller.path.settings import ZERO_LENGTH_MM, PathSettings, resolve_settings
 from controller.perf import paused_gc
 
@@ -84,15 +84,7 @@ def _build_group(group: _Group, blocks, settings: PathSettings) -> None:
         arc = resolve_arc(b, settings.arc_radius_tolerance_mm)
         group.pieces.append((ARC, arc, arc.length_mm, 1, group.first, group.first))
     elif group.kind == "spline" and b.spline.kind not in _INTERPOLATING:
-        blks = list(blocks[group.first : group.last + 1])
-        kind = b.spline.kind
-        if kind is SplineKind.BSPLINE:
-            build = build_bspline(blks, settings)
-        elif kind is SplineKind.NURBS:
-            build = build_nurbs_linuxcnc(blks) if b.spline.knot is None else build_nurbs_fanuc(blks, settings)
-        else:
-            build = build_bezier(blks)
-        _spline_pieces(group, build, settings, _SPLINE_CODE[kind])
+        _build_spline(group, blocks, settings)
 
 
 def _build(blocks: tuple[Block, ...], settings: PathSettings) -> Path:
@@ -205,35 +197,8 @@ def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
               owner_s, owners]
     freeze(*arrays, start)
     return Path(blocks, settings, s, start, block_s, block_end, table,
-                _joints(blocks, geometry, table, events, settings), tuple(events), geometry, *arrays)
-
-
-def _joints(blocks, geometry: Geometry, table: ElementTable, events, settings) -> JointTable:
-    n = geometry.n_elements - 1
-    if n <= 0:
-        empty3, empty = np.zeros((0, 3)), np.zeros(0)
-        return JointTable(empty, empty3, empty3, empty3, empty3, empty, empty.astype(np.intp),
-                          *(empty.astype(bool) for _ in range(4)))
-    left, right = np.arange(n), np.arange(1, n + 1)
-    _, t_in, k_in = geometry.evaluate(left, geometry.length_mm[left], 2)
-    _, t_out, k_out = geometry.evaluate(right, np.zeros(n), 2)
-    cross = np.linalg.norm(np.cross(t_in, t_out), axis=1)
-    angle = np.arctan2(cross, np.einsum("ij,ij->i", t_in, t_out))
-    first_after, last_before = table.first_block[right], table.last_block[left]
-    stop_flags = np.array([_stops_here(b) for b in blocks], bool)
-    cum_stop = np.concatenate([[0], np.cumsum(stop_flags)])
-    exact = cum_stop[np.maximum(first_after, last_before)] - cum_stop[last_before] > 0
-    event_blocks = np.array(sorted(ev.block_index for ev in events if ev.kind != "exact_stop"), np.intp)
-    has_event = (np.searchsorted(event_blocks, first_after) - np.searchsorted(event_blocks, last_before)) > 0
-    s = geometry.s_start_mm[right]
-    out = JointTable(s, t_in, t_out, k_in, k_out, angle, first_after,
-                     angle < settings.tangent_tolerance_rad, exact,
-                     table.rapid[left] != table.rapid[right], has_event)
-    freeze(*(getattr(out, f) for f in out.__dataclass_fields__))
-    return out
-
-
-# --- bitwise comparison of two object graphs ------------------------------------------------
+                _joints(np.array([_stops_here(b) for b in blocks], bool), geometry, table, events, settings),
+                tuple(events), geometry, *arrays)
 
 
 def differences(a, b, where: str = "path", limit: int = 20) -> list[str]:
