@@ -11,10 +11,12 @@
     report   = RunReport.from_run(..., cycles)             controller/analysis/  the measures (metrics.json)
 
 The run starts at rest at the start position (the machine model's ``start_mm``, the origin
-by default, or ``start_mm=``) and ends at rest at the last point.  Dwells (G4) hold the
-set-point for their time; M0 stops the path (it costs no time: the operator's restart is not
-simulated).  A path that leaves the machine's travel (``axes.<a>.min_mm/max_mm``) is an error
-naming its NC line, or with ``allow_travel`` a limit violation ("position") in the report.
+by default, or ``start_mm=``) and ends at rest at the last point.  The program is read in
+machine coordinates (the machine's work offsets and reference positions, ``setup``).  Dwells
+(G4) and the machine cycle's events (tool change, spindle, stops, coolant, program start and
+end: the machine's ``[cycle]`` times) hold the set-point for their time.  A path that leaves
+the machine's travel (``axes.<a>.min_mm/max_mm``, machine coordinates) is an error naming its
+NC line, or with ``allow_travel`` a limit violation ("position") in the report.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from controller.errors import CncError
 from controller.ipo.limits import LimitChecker, LimitViolation
 from controller.ipo.loop import ChunkHook, run_cycles
 from controller.ipo.setpoints import SetpointStream, Trajectory, dwells, path_position
-from controller.nc import NcProgram, read_program
+from controller.nc import MachineFrame, NcProgram, read_program
 from controller.path import Path, PathSettings, build_path
 from controller.path.travel import TravelWatch, check_travel
 from controller.perf import tune_allocator
@@ -93,12 +95,12 @@ class SimulationResult:
         return run_figures.figure(self, kind)
 
 
-def _as_program(program: str | FilePath | NcProgram, dialect: str | None, start_mm, loop_limit: int | None,
+def _as_program(program: str | FilePath | NcProgram, dialect: str | None, start_mm, frame, loop_limit: int | None,
                 progress: Callable[[int, int, int], None] | None) -> NcProgram:
     if isinstance(program, NcProgram):
         return program
     extra = {} if loop_limit is None else {"loop_limit": loop_limit}
-    return read_program(program, dialect=dialect, start_mm=start_mm, progress=progress, **extra)
+    return read_program(program, dialect=dialect, start_mm=start_mm, frame=frame, progress=progress, **extra)
 
 
 def _hooks(*hooks: ChunkHook | None) -> ChunkHook | None:
@@ -188,7 +190,7 @@ def simulate(
     mach = _as_machine(machine, overrides)
     say("reading the program")
     prog = _as_program(program, dialect, tuple(start_mm) if start_mm is not None else tuple(mach.start_mm),
-                       loop_limit, read_progress)
+                       MachineFrame.from_setup(mach.setup), loop_limit, read_progress)
     say("building the path")
     path = build_path(prog.blocks, PathSettings.from_machine(mach))
     if not path.length_mm > 0:
@@ -218,7 +220,10 @@ def simulate(
     say("error measures")
     report = RunReport.from_run(prog, path, samples, plan, cycles, stream.dwell_total_s,
                                 None if ref is None else ref.reference_time_s, cam)
-    if watch is not None:
-        report = replace(report, violations=_travel_violations(watch) + report.violations)
+    if watch is not None:  # travel excesses join the dynamic violations (a cycle over both counts twice)
+        travel = _travel_violations(watch)
+        limits_found = replace(report.limits, violations=travel + report.limits.violations,
+                               violation_cycles=report.limits.violation_cycles + sum(v.cycles for v in travel))
+        report = replace(report, limits=limits_found)
     return SimulationResult(prog, mach, path, samples, plan, cycles.trajectory, cycles.response, report, ref,
                             cycles.stride)

@@ -3,8 +3,9 @@
 Input: an NC program, a file path or text (Sinumerik, Fanuc/ISO or LinuxCNC
 dialect; detected from the content and extension, or forced).
 Output: an :class:`NcProgram` whose ``blocks`` are :class:`Block` tuples in
-execution order, in absolute program coordinates in mm with the feed in mm/s
-(whatever the program wrote: inches, incremental, frames, variables,
+execution order, in absolute machine coordinates in mm (program coordinates
+plus the work offset of the :class:`MachineFrame`, zero by default) with the feed
+in mm/s (whatever the program wrote: inches, incremental, frames, variables,
 expressions, loops), each with its :class:`Modal` state and source location;
 plus the warnings.  Errors a user can fix raise
 :class:`~controller.errors.NcProgramErrors` (file:line:col, up to 20 at once).
@@ -41,12 +42,13 @@ from controller.nc.blocks import (
     ArcData, Block, Compressor, Dynamics, Modal, Motion, PathMode, Plane, SplineBoundary, SplineData,
     SplineKind, Units,
 )
+from controller.nc.coordinates import MachineFrame
 from controller.nc.gcodes import Dialect
 from controller.nc.program import NcProgram, detect_dialect, iter_blocks, read_program
 from controller.nc.state import NcWarning
 
 __all__ = [
-    "ArcData", "Block", "Compressor", "Dialect", "Dynamics", "Modal", "Motion", "NcProgram", "NcWarning",
+    "ArcData", "Block", "Compressor", "Dialect", "Dynamics", "MachineFrame", "Modal", "Motion", "NcProgram", "NcWarning",
     "PathMode", "Plane", "SplineBoundary", "SplineData", "SplineKind", "Units", "detect_dialect",
     "iter_blocks", "read_program",
 ]

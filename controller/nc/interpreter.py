@@ -78,7 +78,9 @@ class Interpreter:
     dialect : Dialect
         Syntax and word meanings.
     start_mm : (3,) floats
-        Position before the first block (program coordinates, mm).
+        Position before the first block (machine coordinates, mm).
+    frame : MachineFrame, optional
+        Work offsets and reference positions (:class:`~controller.nc.coordinates.MachineFrame`).
     loop_limit : int
         Lines the program may execute again before it is an endless loop (see the module
         docstring).
@@ -91,11 +93,11 @@ class Interpreter:
     (lines executed, loops counted each time).
     """
 
-    def __init__(self, source: LineSource, dialect: Dialect, start_mm: Vec3 = (0.0, 0.0, 0.0), *,
+    def __init__(self, source: LineSource, dialect: Dialect, start_mm: Vec3 = (0.0, 0.0, 0.0), frame=None, *,
                  loop_limit: int = LOOP_LIMIT, progress: Callable[[int, int, int], None] | None = None):
         self.src = source
         self.name = source.name
-        self.state = ReaderState(source, dialect, start_mm)
+        self.state = ReaderState(source, dialect, start_mm, frame)
         self.errors: list[NcProgramError] = []
         self.error_count = 0
         self.executed = 0

@@ -16,6 +16,7 @@ import numpy as np
 
 from controller.errors import CncError, NcProgramErrors
 from controller.nc.blocks import Block, Motion, Vec3
+from controller.nc.coordinates import MachineFrame
 from controller.nc.gcodes import Dialect
 from controller.nc.expr import MAX_NUMBER
 from controller.nc.interpreter import LOOP_LIMIT, Interpreter
@@ -110,7 +111,7 @@ def summarize(program: NcProgram) -> ProgramSummary:
     counts: Counter = Counter()
     units = set()
     points, feeds = [], []
-    rest = (Motion.DWELL, Motion.STOP)
+    rest = (Motion.DWELL, Motion.STOP, Motion.EVENT)
     for b in program.blocks:
         motion = b.motion
         counts[b.spline.kind.value if b.spline else motion.value] += 1
@@ -151,10 +152,11 @@ def iter_blocks(
     text: str | None = None,
     dialect: Dialect | str | None = None,
     start_mm: Vec3 = (0.0, 0.0, 0.0),
+    frame: MachineFrame | None = None,
     loop_limit: int = LOOP_LIMIT,
 ) -> Iterator[Block]:
     """Stream the blocks of a program; raises :class:`NcProgramErrors` at the end if any."""
-    interp = _interpreter(source, text, dialect, start_mm, loop_limit)[0]
+    interp = _interpreter(source, text, dialect, start_mm, frame, loop_limit)[0]
     try:
         yield from interp.run()
     finally:
@@ -175,7 +177,8 @@ def _start(start_mm) -> Vec3:
     return values
 
 
-def _interpreter(source, text, dialect, start_mm, loop_limit, progress=None) -> tuple[Interpreter, DialectChoice]:
+def _interpreter(source, text, dialect, start_mm, frame=None, loop_limit=LOOP_LIMIT,
+                 progress=None) -> tuple[Interpreter, DialectChoice]:
     if not (isinstance(loop_limit, int) and loop_limit >= 0):
         raise CncError(f"loop limit {loop_limit!r}: expected a whole number of lines >= 0")
     start = _start(start_mm)
@@ -187,7 +190,7 @@ def _interpreter(source, text, dialect, start_mm, loop_limit, progress=None) -> 
             choices = ", ".join(d.value for d in Dialect)
             raise CncError(f"unknown dialect '{dialect}' (choose one of: {choices})") from None
     choice = DialectChoice(dialect, "--dialect") if dialect is not None else detect_dialect(name, _head(name, data))
-    return Interpreter(LineSource(name, data), choice.dialect, start, loop_limit=loop_limit,
+    return Interpreter(LineSource(name, data), choice.dialect, start, frame, loop_limit=loop_limit,
                        progress=progress), choice
 
 
@@ -197,6 +200,7 @@ def read_program(
     text: str | None = None,
     dialect: Dialect | str | None = None,
     start_mm: Vec3 = (0.0, 0.0, 0.0),
+    frame: MachineFrame | None = None,
     loop_limit: int = LOOP_LIMIT,
     progress: Callable[[int, int, int], None] | None = None,
 ) -> NcProgram:
@@ -211,7 +215,10 @@ def read_program(
     dialect : Dialect or "sinumerik" / "fanuc" / "linuxcnc", optional
         Forces the dialect; by default it is detected (see :func:`detect_dialect`).
     start_mm : (x, y, z)
-        Position before the first block, mm (finite).
+        Position before the first block, machine coordinates, mm (finite).
+    frame : MachineFrame, optional
+        Work offsets (G54 …) and reference positions (G28/G30); default all zero, where the
+        blocks are in program coordinates.
     loop_limit : int
         Lines the program may execute again in loops before it counts as endless
         (:mod:`controller.nc.interpreter`).
@@ -226,7 +233,7 @@ def read_program(
         A missing file, a folder, an unknown dialect, a bad ``start_mm`` or ``loop_limit``;
         :class:`~controller.nc.source.NotText` for a file that is not text.
     """
-    interp, choice = _interpreter(source, text, dialect, start_mm, loop_limit, progress)
+    interp, choice = _interpreter(source, text, dialect, start_mm, frame, loop_limit, progress)
     try:
         with paused_gc():  # blocks are acyclic tuples: see controller.perf
             blocks = tuple(interp.run())

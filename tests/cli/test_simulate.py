@@ -242,3 +242,17 @@ def test_a_huge_number_is_a_located_error_not_inf(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"{prog}:1:4: error: number 100000000000...000000 (5000001 characters) is out of range" in err
     assert len(err) < 1000
+
+
+def test_optional_stop_switch_makes_m1_stop(tmp_path, capsys):
+    prog = tmp_path / "p.nc"
+    prog.write_text("G21 G1 X10 F3000\nM1\nG1 X20\nM30\n")
+    runs = {}
+    for name, extra in (("off", []), ("on", ["--optional-stop"])):
+        out = tmp_path / name
+        assert main(["simulate", str(prog), "--out", str(out), "--set", "cycle.program_stop_s=3", *extra]) == 0
+        runs[name] = json.loads((out / "metrics.json").read_text())
+    assert runs["off"]["cycle_time_by_category_s"]["other"] == 0.0
+    assert runs["on"]["cycle_time_by_category_s"]["other"] == pytest.approx(3.0)
+    assert runs["on"]["cycle_time_s"] > runs["off"]["cycle_time_s"] + 3.0  # and the path stops at M1
+    assert "by category" in capsys.readouterr().out

@@ -36,7 +36,8 @@ def test_corpus_program_runs_within_limits(name):
     m = result.metrics
     travel = [v for v in m["violations"] if v["quantity"] == "position"]
     assert {v["line"] for v in travel} == OUTSIDE_TRAVEL.get(name, set())
-    assert m["limit_violations"] == len(travel), m["violations"]
+    assert len(travel) == len(m["violations"]), m["violations"]  # no dynamic limit violated
+    assert m["limit_violations"] == sum(v["cycles"] for v in travel)
     traj = result.trajectory
     assert np.all(np.diff(traj.s_mm) >= -1e-12)
     last = [b for b in prog.blocks if b.motion is not Motion.STOP][-1].end_mm
