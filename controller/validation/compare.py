@@ -85,7 +85,9 @@ def predict(program: NcProgram, machine: MachineModel, n_lines: int, *, override
         Called with each simulation stage's name.
     """
     timer = LineTimer()
-    result = simulate(program, machine, overrides=overrides, progress=progress, on_chunk=timer)
+    # a time prediction also for a machine whose travel the program leaves (a smaller model than
+    # the logged one): the excess is in the metrics' violations ("position"), not a refusal
+    result = simulate(program, machine, overrides=overrides, progress=progress, on_chunk=timer, allow_travel=True)
     metrics = result.metrics
     traj = result.trajectory
     t, v = decimate_minmax(traj.t_s, traj.feed_mm_s, FEED_CURVE_BINS)
