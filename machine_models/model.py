@@ -144,7 +144,7 @@ class ControllerParams:
     )
     max_path_jerk_mm_s3: float = _field("mm/s³", "jerk limit along the path in SOFT (MD20600)")
     compress_pos_tol_mm: float = _field(
-        "mm", "axis tolerance of compressors (MD33100 COMPRESS_POS_TOL; not applied yet)"
+        "mm", "axis tolerance of compressors COMPON/COMPCURV/COMPCAD without CTOL= (MD33100 COMPRESS_POS_TOL)"
     )
     chord_tolerance_mm: float = _field(
         "mm", "max chord error of IPO sampling: v²·T²·κ/8 ≤ tol"
@@ -372,6 +372,31 @@ class CycleTimes:
 
 
 @dataclass(frozen=True, slots=True)
+class CompressorParams:
+    """The compressor COMPON/COMPCURV/COMPCAD (TOML table ``[compressor]``; its tolerance is
+    ``controller.compress_pos_tol_mm``, MD33100).  See :mod:`controller.path.compressor`."""
+
+    corner_angle_deg: float = _field(
+        "deg", "a turn above this between two G1 blocks is a corner the compressor keeps "
+        "(SD42470 CRIT_SPLINE_ANGLE)", 36.0
+    )
+    max_block_length_mm: float = _field(
+        "mm", "G1 blocks longer than this are not compressed (like MD20170 "
+        "COMPRESS_BLOCK_PATH_LIMIT)", 20.0
+    )
+
+
+def _read_compressor(t: Table) -> CompressorParams:
+    c = CompressorParams
+    values = dict(
+        corner_angle_deg=t.float("corner_angle_deg", _default(c, "corner_angle_deg"), above=0.0, below=90.0),
+        max_block_length_mm=t.float("max_block_length_mm", _default(c, "max_block_length_mm"), above=0.0),
+    )
+    t.finish()
+    return t.construct(CompressorParams, **values)
+
+
+@dataclass(frozen=True, slots=True)
 class Setup:
     """Where the part is on the machine: work offsets and reference positions, machine
     coordinates in mm (TOML: the table ``[work_offsets]`` and the top-level ``home_mm`` and
@@ -419,6 +444,7 @@ class MachineModel:
     start_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     cycle: CycleTimes = CycleTimes()
     setup: Setup = Setup()
+    compressor: CompressorParams = CompressorParams()
 
     def __post_init__(self) -> None:
         if len(self.start_mm) != len(AXIS_NAMES):
@@ -487,6 +513,7 @@ class MachineModel:
             "axes": {n: _plain(a) for n, a in zip(AXIS_NAMES, self.axes)},
             "drives": {n: _plain(d) for n, d in zip(AXIS_NAMES, self.drives)},
             **self._cycle_and_setup_dict(),
+            "compressor": _plain(self.compressor),
         }
 
     def _cycle_and_setup_dict(self) -> dict[str, Any]:
@@ -627,6 +654,7 @@ def _read_machine(t: Table, source: str) -> MachineModel:
     drives = Drives(**_read_per_axis(t.table("drives"), _read_drive))
     cycle = _read_cycle(t.optional_table("cycle"))
     setup = _read_setup(t)
+    compressor = _read_compressor(t.optional_table("compressor"))
     t.finish()
     return t.construct(
         MachineModel,
@@ -639,6 +667,7 @@ def _read_machine(t: Table, source: str) -> MachineModel:
         start_mm=start_mm,
         cycle=cycle,
         setup=setup,
+        compressor=compressor,
     )
 
 

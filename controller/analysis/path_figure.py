@@ -20,7 +20,7 @@ from controller.path.export import plot_samples
 KIND_COLOURS = {
     "line": "#555555", "arc": "#1f77b4", "bspline": "#d62728", "cspline": "#2ca02c",
     "aspline": "#9467bd", "cubic_bezier": "#ff7f0e", "quadratic_bspline": "#8c564b", "nurbs": "#e377c2",
-    "blend": "#bcbd22",
+    "blend": "#bcbd22", "compressed": "#17becf",
 }
 RAPID_COLOUR = "#bbbbbb"
 #: Most path samples and programmed points drawn.

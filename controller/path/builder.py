@@ -41,6 +41,7 @@ from controller.path.blend import (
 from controller.path.bsplines import (
     SplineBuild, build_bezier, build_bspline, build_nurbs_fanuc, build_nurbs_linuxcnc,
 )
+from controller.path.compressor import compress_runs, compressor_active
 from controller.path.piecewise import PiecewiseCurve
 from controller.path.rapids import dog_leg_points
 from controller.path.elements import ARC, CURVE, LINE, CurveSegment, Geometry
@@ -48,7 +49,7 @@ from controller.path.events import EventTimes, spindle_waits
 from controller.path.frenet import freeze
 from controller.path.interpolating import build_interpolating
 from controller.path.lines_arcs import ArcFamily, LineFamily, resolve_arc
-from controller.path.path import ElementTable, JointTable, Path, PathEvent
+from controller.path.path import KIND_NAMES, ElementTable, JointTable, Path, PathEvent
 from controller.path.settings import ZERO_LENGTH_MM, PathSettings, resolve_settings
 from controller.perf import paused_gc
 
@@ -57,6 +58,7 @@ _BLOCK_EVENTS = frozenset({"dwell", "stop", "program_end", "machine"})
 _SPLINE_CODE = {SplineKind.BSPLINE: 2, SplineKind.CSPLINE: 3, SplineKind.ASPLINE: 4,
                 SplineKind.CUBIC_BEZIER: 5, SplineKind.QUADRATIC_BSPLINE: 6, SplineKind.NURBS: 7}
 _INTERPOLATING = (SplineKind.CSPLINE, SplineKind.ASPLINE)
+_COMPRESSED_CODE = KIND_NAMES.index("compressed")
 
 
 class _Group:
@@ -277,11 +279,13 @@ def _build(blocks: tuple[Block, ...], settings: PathSettings) -> Path:
     cols = _Blocks(blocks, settings.events)
     splines = _spline_groups(blocks, cols)
     arcs = _build_arcs_and_splines(blocks, cols, splines, settings)
+    if compressor_active(blocks):  # COMPON/COMPCURV/COMPCAD runs become curves, placed like splines
+        splines = sorted(splines + _compressed(blocks, cols, settings), key=attrgetter("first"))
     spline_at = {}
     for group in splines:
         spline_at[group.first] = spline_at[group.last] = group
     for group in splines:
-        if blocks[group.first].spline.kind in _INTERPOLATING:
+        if group.kind == "spline" and blocks[group.first].spline.kind in _INTERPOLATING:
             before = _neighbour(cols, arcs, spline_at, group.first - 1, -1)
             after = _neighbour(cols, arcs, spline_at, group.last + 1, +1)
             t_in = _piece_tangent(before.pieces[-1], at_end=True) if before else None
@@ -292,6 +296,19 @@ def _build(blocks: tuple[Block, ...], settings: PathSettings) -> Path:
     if settings.axis_rapid_mm_s is not None:
         trimmed.update(_dog_legs(cols, settings.axis_rapid_mm_s))
     return _layout(blocks, cols, splines, arcs, trimmed, settings)
+
+
+def _compressed(blocks, cols: _Blocks, settings: PathSettings) -> list[_Group]:
+    """The G1 runs the compressor replaces by a curve (:mod:`controller.path.compressor`); their
+    blocks become spline blocks of the columns (no G642 blend inside a run)."""
+    eligible = cols.linear & ((cols.kind == _LINE) | (cols.kind == _ZERO)) & ~cols.stops
+    groups = []
+    for run in compress_runs(blocks, eligible, cols.length, settings.compressor):
+        group = _Group("compressed", run.first, run.last)
+        _spline_pieces(group, run.build, settings, _COMPRESSED_CODE)
+        cols.kind[run.first : run.last + 1] = _SPLINE
+        groups.append(group)
+    return groups
 
 
 def _dog_legs(cols: _Blocks, rates_mm_s) -> dict[int, list]:

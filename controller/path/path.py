@@ -29,9 +29,10 @@ from controller.path.settings import PathSettings
 EVAL_CHUNK = 1 << 15  # points per vectorised evaluation pass
 
 #: Element kinds (``ElementTable.kind_code`` indexes this): lines, arcs, the spline types, and
-#: "blend", the corner rounding of G641/G642/G645 (:mod:`controller.path.blend`).
+#: "blend", the corner rounding of G641/G642/G645 (:mod:`controller.path.blend`), and
+#: "compressed", G1 runs under COMPON/COMPCURV/COMPCAD (:mod:`controller.path.compressor`).
 KIND_NAMES = ("line", "arc", "bspline", "cspline", "aspline", "cubic_bezier",
-              "quadratic_bspline", "nurbs", "blend")
+              "quadratic_bspline", "nurbs", "blend", "compressed")
 
 
 @dataclass(frozen=True, slots=True)

@@ -28,6 +28,27 @@ MIN_CSPLINE_WINDOW = 4
 
 
 @dataclass(frozen=True, slots=True)
+class CompressorSettings:
+    """The compressor's machine data of :mod:`controller.path.compressor` (``[compressor]`` table and ``controller.compress_pos_tol_mm``).
+
+    Attributes
+    ----------
+    pos_tol_mm : float
+        Largest distance of a programmed point from the compressed curve, mm (MD33100
+        COMPRESS_POS_TOL; ``CTOL=`` or CYCLE832's tolerance replace it where programmed).
+    corner_angle_rad : float
+        A change of direction above this between two blocks is a corner the compressor
+        keeps, rad (SD42470 CRIT_SPLINE_ANGLE).
+    max_block_length_mm : float
+        Blocks longer than this are not compressed, mm (like MD20170 COMPRESS_BLOCK_PATH_LIMIT).
+    """
+
+    pos_tol_mm: float = 0.01
+    corner_angle_rad: float = math.radians(36.0)
+    max_block_length_mm: float = 20.0
+
+
+@dataclass(frozen=True, slots=True)
 class PathSettings:
     """Geometry choices of the controller.
 
@@ -81,6 +102,7 @@ class PathSettings:
     rounding_tolerance_mm: float = 0.01
     events: EventTimes = EventTimes()
     axis_rapid_mm_s: tuple[float, float, float] | None = None
+    compressor: CompressorSettings = CompressorSettings()
 
     def __post_init__(self) -> None:
         if self.bspline_knots not in BSPLINE_KNOT_CONVENTIONS:
@@ -118,7 +140,18 @@ class PathSettings:
             rounding_tolerance_mm=float(c.rounding_tolerance_mm),
             events=EventTimes.from_cycle(getattr(machine, "cycle", None)),
             axis_rapid_mm_s=tuple(float(v) for v in machine.axis_rapid_mm_s) if dog_leg else None,
+            compressor=_compressor_settings(machine),
         )
+
+
+def _compressor_settings(machine: Any) -> CompressorSettings:
+    """The machine's compressor data: ``controller.compress_pos_tol_mm`` and ``[compressor]``."""
+    table = getattr(machine, "compressor", None)
+    tol = float(machine.controller.compress_pos_tol_mm)
+    if table is None:
+        return CompressorSettings(pos_tol_mm=tol)
+    return CompressorSettings(pos_tol_mm=tol, corner_angle_rad=math.radians(table.corner_angle_deg),
+                              max_block_length_mm=float(table.max_block_length_mm))
 
 
 def resolve_settings(settings: Any) -> PathSettings:
