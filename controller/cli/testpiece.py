@@ -28,9 +28,17 @@ def register(app: typer.Typer) -> None:
     app.command("testpiece")(testpiece)
 
 
-def command_line(tolerance_mm: float, feed_mm_min: float, mode: str, out_dir: str) -> str:
+class PieceChoice(str, Enum):
+    """``--piece``: the standard test piece (chords ≤ 1 mm) or the paper-strength one (chords of several mm)."""
+
+    standard = "standard"
+    paper = "paper"
+
+
+def command_line(tolerance_mm: float, feed_mm_min: float, mode: str, out_dir: str, piece: str = "standard") -> str:
     """The canonical command that makes these programs (written into their header)."""
-    return f"vcnc testpiece --tolerance {tolerance_mm:g} --feed {feed_mm_min:g} --mode {mode} -o {out_dir}"
+    option = "" if piece == "standard" else f" --piece {piece}"
+    return f"vcnc testpiece{option} --tolerance {tolerance_mm:g} --feed {feed_mm_min:g} --mode {mode} -o {out_dir}"
 
 
 def testpiece(
@@ -40,14 +48,18 @@ def testpiece(
                                              help="interpolation of the programs to write")]
     = ModeChoice.all,
     out: Annotated[Path, typer.Option("-o", "--out", metavar="DIR", help="output folder")] = Path("."),
+    piece: Annotated[PieceChoice, typer.Option("--piece", metavar="standard|paper",
+                                               help="standard (CAM chords ≤ 1 mm) or paper (chords up to 8 mm, "
+                                                    "testpiece_paper_*.mpf)")] = PieceChoice.standard,
 ) -> None:
     """Write the warped free-form test piece (finishing passes of a ball-end mill D6, tool tip) as
-    testpiece_linear.mpf, testpiece_bspline.mpf and testpiece_cspline.mpf (same CAM points).
+    testpiece_linear.mpf, testpiece_bspline.mpf and testpiece_cspline.mpf (same CAM points);
+    --piece paper: the paper-strength piece (CAM chords up to 8 mm), testpiece_paper_*.mpf.
 
     The programs are deterministic: the same options give the same files, bit for bit."""
     # imported when the command runs, not with the app: `vcnc --help` starts without scipy
     from controller.nc.expr import MAX_NUMBER
-    from controller.study.testpiece import MIN_TOLERANCE_MM, MODES, TestPieceSpec, write_programs
+    from controller.study.testpiece import MIN_TOLERANCE_MM, MODES, piece_spec, write_programs
 
     if not MIN_TOLERANCE_MM <= tolerance < math.inf:
         raise CncError(f"--tolerance {tolerance:g} mm: must be a finite number of at least {MIN_TOLERANCE_MM:g} mm")
@@ -57,10 +69,10 @@ def testpiece(
         raise CncError(f"{out}: exists and is not a folder")
     writable_folder(out, "the programs")
     modes = MODES if mode is ModeChoice.all else (mode.value,)
-    spec = TestPieceSpec(tolerance_mm=tolerance, feed_mm_min=feed)
-    cmd = command_line(tolerance, feed, mode.value, str(out))
+    spec = piece_spec(piece.value, tolerance_mm=tolerance, feed_mm_min=feed)
+    cmd = command_line(tolerance, feed, mode.value, str(out), piece.value)
     try:
-        written = write_programs(out, spec, modes, cmd, __version__)
+        written = write_programs(out, spec, modes, cmd, __version__, piece.value)
     except OSError as exc:
         raise OutputError(f"{out}: cannot write the programs ({exc.strerror or exc})") from None
     for path in written:

@@ -35,6 +35,17 @@ written (rounded, 0.1 µm) points still keep the tolerance.
 
 Programs: the same points as ``G1`` blocks, as ``BSPLINE`` control points and as ``CSPLINE``
 points (:func:`program_text`); :func:`write_programs` writes them atomically.
+
+Two pieces (:data:`PIECES`, :func:`piece_spec`), the same surface, tool, tolerance and passes:
+
+* ``"standard"``: CAM chords of at most 1 mm (``max_step_mm`` = 1), a fine CAM output;
+  ``testpiece_<mode>.mpf``.
+* ``"paper"``: CAM chords of up to :data:`PAPER_MAX_STEP_MM` (several mm, the order of the
+  chords of Msaddek et al.'s programs, whose errors before compensation exceed 1 mm);
+  ``testpiece_paper_<mode>.mpf``.  On this surface the 25 µm tolerance, not the step, limits
+  every chord beyond about 10 mm (measured: the path's Er is the same for 10 and 15 mm), so
+  8 mm is "as long as CAM's maximum step lets it be" in the curved zones and still a
+  maximum step in the flat ones.
 """
 
 from __future__ import annotations
@@ -49,6 +60,11 @@ from scipy.optimize import brentq
 from controller.io import atomic_write_bytes
 
 MODES = ("linear", "bspline", "cspline")
+#: The test pieces: the standard one and the paper-strength one (module docstring).
+PIECES = ("standard", "paper")
+#: Longest CAM chord of the paper-strength piece, mm: the paper's order ("several mm"); an
+#: estimate, since the paper's programs are not published (module docstring).
+PAPER_MAX_STEP_MM = 8.0
 # A written point is rounded to 4 decimals (0.1 µm): it moves by at most √3·0.05 µm.  Chords are
 # chosen with the tolerance less this allowance, so the written polyline keeps the tolerance.
 ROUNDING_ALLOWANCE_MM = 0.0002
@@ -371,20 +387,32 @@ def program_text(piece: TestPiece, mode: str, command: str, version: str) -> str
     return "\n".join(lines + numbered) + "\n"
 
 
-def program_name(mode: str) -> str:
-    """``testpiece_<mode>.mpf``."""
-    return f"testpiece_{mode}.mpf"
+def piece_spec(piece: str = "standard", **changes) -> TestPieceSpec:
+    """The spec of test piece ``piece`` (one of :data:`PIECES`), with ``changes`` (e.g.
+    ``tolerance_mm``, ``feed_mm_min``) applied."""
+    if piece not in PIECES:
+        raise ValueError(f"piece {piece!r}: choose one of {', '.join(PIECES)}")
+    if piece == "paper":
+        changes = {"max_step_mm": PAPER_MAX_STEP_MM, **changes}
+    return TestPieceSpec(**changes)
 
 
-def write_programs(out_dir: Path, spec: TestPieceSpec, modes, command: str, version: str) -> list[Path]:
-    """Make the test piece and write ``testpiece_<mode>.mpf`` for every mode into ``out_dir``
-    (atomically, as Latin-1 bytes: :func:`controller.io.atomic_write_bytes`)."""
-    piece = make_testpiece(spec)
+def program_name(mode: str, piece: str = "standard") -> str:
+    """``testpiece_<mode>.mpf`` (standard piece) or ``testpiece_<piece>_<mode>.mpf``."""
+    return f"testpiece_{mode}.mpf" if piece == "standard" else f"testpiece_{piece}_{mode}.mpf"
+
+
+def write_programs(out_dir: Path, spec: TestPieceSpec, modes, command: str, version: str,
+                   piece: str = "standard") -> list[Path]:
+    """Make the test piece and write :func:`program_name` (mode, piece) for every mode into
+    ``out_dir`` (atomically, as Latin-1 bytes: :func:`controller.io.atomic_write_bytes`).
+    ``piece`` names the files only; ``spec`` (:func:`piece_spec`) makes the points."""
+    cam = make_testpiece(spec)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for mode in modes:
-        target = out_dir / program_name(mode)
-        atomic_write_bytes(target, program_text(piece, mode, command, version).encode("latin-1"))
+        target = out_dir / program_name(mode, piece)
+        atomic_write_bytes(target, program_text(cam, mode, command, version).encode("latin-1"))
         written.append(target)
     return written

@@ -10,8 +10,8 @@ from controller.cli.testpiece import command_line
 from controller.nc import Motion, SplineKind, read_program
 from controller.nearest import Curve, project_to_polyline
 from controller.study.testpiece import (
-    MODES, TestPieceSpec, crease_corner_x_mm, make_testpiece, program_name, program_text, tool_tip_mm,
-    write_programs,
+    MODES, PAPER_MAX_STEP_MM, TestPieceSpec, crease_corner_x_mm, make_testpiece, piece_spec, program_name,
+    program_text, tool_tip_mm, write_programs,
 )
 
 REPO = Path(__file__).resolve().parents[2]
@@ -138,3 +138,52 @@ def test_convex_and_concave_zones_and_tangency_discontinuities(piece):
         t = tool_tip_mm(spec, np.array([xs - 2e-3, xs, xs + 2e-3]), np.full(3, piece.points_mm[v, 1]))
         a, b = t[1] - t[0], t[2] - t[1]
         assert np.degrees(np.arccos(a @ b / np.linalg.norm(a) / np.linalg.norm(b))) > 30.0
+
+
+# --- the paper-strength piece (CAM chords of several mm) ------------------------------------------
+
+PAPER_COMMAND = command_line(0.025, 4800.0, "all", "programs", "paper")
+
+
+@pytest.fixture(scope="module")
+def paper_piece():
+    return make_testpiece(piece_spec("paper"))
+
+
+def test_paper_piece_is_deterministic_and_matches_the_shipped_programs(paper_piece, tmp_path):
+    assert PAPER_COMMAND == "vcnc testpiece --piece paper --tolerance 0.025 --feed 4800 --mode all -o programs"
+    assert piece_spec("paper") == TestPieceSpec(max_step_mm=PAPER_MAX_STEP_MM)
+    assert piece_spec("standard") == TestPieceSpec()
+    written = write_programs(tmp_path, piece_spec("paper"), MODES, PAPER_COMMAND, __version__, "paper")
+    assert [p.name for p in written] == [f"testpiece_paper_{m}.mpf" for m in MODES]
+    for p in written:
+        assert p.read_bytes() == (REPO / "programs" / p.name).read_bytes(), p.name
+    with pytest.raises(ValueError, match="piece"):
+        piece_spec("nonsense")
+
+
+def test_paper_piece_keeps_the_cam_tolerance_with_longer_chords(piece, paper_piece):
+    spec = paper_piece.spec
+    deviation = project_to_polyline(_exact_dense(spec, 0.0047), Curve.from_points(paper_piece.points_mm)).distance_mm
+    assert deviation.max() <= spec.tolerance_mm
+    chords = np.linalg.norm(np.diff(paper_piece.points_mm, axis=0), axis=1)
+    standard = np.linalg.norm(np.diff(piece.points_mm, axis=0), axis=1)
+    assert chords.max() <= PAPER_MAX_STEP_MM + 1e-4 and chords.max() > 2 * standard.max()
+    assert len(paper_piece.points_mm) < len(piece.points_mm)
+    # same part: the corners (crease and pass ends) are the same points
+    np.testing.assert_array_equal(paper_piece.points_mm[paper_piece.corner_index],
+                                  piece.points_mm[piece.corner_index])
+
+
+@pytest.mark.parametrize("mode", ["bspline", "cspline"])
+def test_paper_piece_has_larger_interpolation_errors(piece, paper_piece, mode, tmp_path):
+    """Er (path against the CAM polyline) of the spline programs grows with the chords."""
+    from controller.path import build_path, interpolation_error
+    from machine_models import load_machine
+
+    machine = load_machine("kx10")
+    er = []
+    for name, cam in (("standard", piece), ("paper", paper_piece)):
+        prog = read_program(f"{name}.mpf", text=program_text(cam, mode, "test", __version__))
+        er.append(interpolation_error(build_path(prog.blocks, machine)).max_mm)
+    assert er[1] > 2 * er[0]
