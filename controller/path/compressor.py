@@ -57,6 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import BSpline
+from scipy import sparse
 from scipy.sparse.linalg import MatrixRankWarning, spsolve
 
 from controller.nc.blocks import Compressor
@@ -198,31 +199,50 @@ def fit_run(pts: np.ndarray, mode: Compressor, tol_mm: float,
 
     Returns the curve (parameter = chord length, mm), each point's parameter t_i
     (m + 1,) and the largest |C(t_i) − Q_i| (mm); None when no fit within the tolerance
-    was found (see the module docstring).  ``max_rounds`` bounds the knot-insertion rounds;
-    each round splits every span that has a point out of tolerance, so a run of m points
-    needs at most about log2(m) rounds.
+    was found (see the module docstring).
     """
     degree, mult = MODE_SPLINE[mode]
     t = chord_parameters(pts)
+    inner = ()
+    if mode is Compressor.COMPON:
+        keep = np.concatenate([[True], np.diff(t) > ZERO_LENGTH_MM])
+        inner = tuple(t[keep][COMPON_MAX_BLOCKS : int(keep.sum()) - 1 : COMPON_MAX_BLOCKS])
+    fit = fit_points(t, pts, degree, mult, tol_mm, inner=inner, max_rounds=max_rounds)
+    if fit is None:
+        return None
+    knots, coef, dev = fit
+    return PiecewiseCurve.from_bspline(knots, coef, degree), t, dev
+
+
+def fit_points(t: np.ndarray, pts: np.ndarray, degree: int, mult: int, tol_mm: float,
+               tangents: tuple[np.ndarray, np.ndarray] | None = None, inner=(),
+               max_rounds: int = 64) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Knots, control points and largest |C(t_i) − Q_i| of the fit of ``pts`` (m + 1, 3) at
+    parameters ``t`` (non-decreasing, mm) within ``tol_mm``, or None (module docstring).
+
+    ``tangents`` (unit start and end directions): the second and the second-last control
+    points lie on the lines through the end points along them, at distances ≥ 0 the fit
+    chooses, so the curve leaves and arrives along those directions (tangent continuous
+    with the neighbouring lines).  ``inner``: initial inner knots.  Each round splits every
+    span that has a point out of tolerance (at most ``max_rounds``; a run of m points needs
+    about log2(m)).
+    """
     length = float(t[-1])
     keep = np.concatenate([[True], np.diff(t) > ZERO_LENGTH_MM])  # zero-length blocks: one point
     tk, qk = t[keep], pts[keep]
-    if len(tk) < degree + 1 or length <= ZERO_LENGTH_MM:
+    n_fixed = 2 + (2 if tangents is not None else 0)
+    if len(tk) < degree + 1 or length <= ZERO_LENGTH_MM or len(tk) < n_fixed:
         return None
-    inner = []  # distinct inner knot values
-    if mode is Compressor.COMPON:
-        inner = list(tk[COMPON_MAX_BLOCKS : len(tk) - 1 : COMPON_MAX_BLOCKS])
+    inner = list(inner)
     for _ in range(max_rounds):
         knots = np.concatenate([[0.0] * (degree + 1), np.repeat(inner, mult), [length] * (degree + 1)])
-        coef = _lsq_fixed_ends(tk, qk, knots, degree)
+        coef = _lsq_fixed_ends(tk, qk, knots, degree, tangents)
         if coef is None:
             return None
-        spl = BSpline(knots, coef, degree)
-        err = np.linalg.norm(spl(tk) - qk, axis=1)
+        err = np.linalg.norm(BSpline(knots, coef, degree)(tk) - qk, axis=1)
         bad = err > tol_mm
         if not bad.any():
-            curve = PiecewiseCurve.from_bspline(knots, coef, degree)
-            return curve, t, float(err.max())
+            return knots, coef, float(err.max())
         edges = np.concatenate([[0.0], inner, [length]])
         span = np.clip(np.searchsorted(edges, tk, side="right") - 1, 0, len(edges) - 2)
         new = []
@@ -239,26 +259,52 @@ def fit_run(pts: np.ndarray, mode: Compressor, tol_mm: float,
     return None
 
 
-def _lsq_fixed_ends(t: np.ndarray, q: np.ndarray, knots: np.ndarray, degree: int) -> np.ndarray | None:
+def _lsq_fixed_ends(t: np.ndarray, q: np.ndarray, knots: np.ndarray, degree: int,
+                    tangents=None) -> np.ndarray | None:
     """Control points (n, 3) of the least-squares spline with P_0 = q_0, P_n = q_m (P&T eq. 9.63–9.67).
 
+    With ``tangents`` (d0, d1): also P_1 = q_0 + λ0·d0 and P_{n−1} = q_m − λ1·d1, the scalars
+    λ0, λ1 ≥ 0 unknowns of the same least-squares problem (coordinates coupled through them).
     None when the normal equations are singular (the knots and parameters break the
-    Schoenberg–Whitney condition).
+    Schoenberg–Whitney condition) or a λ comes out negative (the curve would start backwards).
     """
     a = BSpline.design_matrix(t, knots, degree).tocsc()
     n = a.shape[1]
     if n == 2:
-        return np.array([q[0], q[-1]])
+        return None if tangents is not None else np.array([q[0], q[-1]])
     rhs = q - a[:, [0]] @ q[:1] - a[:, [n - 1]] @ q[-1:]
-    inner = a[:, 1 : n - 1]
-    normal = (inner.T @ inner).tocsc()
+    if tangents is None:
+        inner = a[:, 1 : n - 1]
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", MatrixRankWarning)
+            try:
+                c = spsolve((inner.T @ inner).tocsc(), inner.T @ rhs)
+            except (MatrixRankWarning, RuntimeError):
+                return None
+        c = np.asarray(c, float).reshape(n - 2, 3)
+        if not np.isfinite(c).all():
+            return None
+        return np.vstack([q[:1], c, q[-1:]])
+    if n < 4:
+        return None
+    d0, d1 = (np.asarray(d, float) for d in tangents)
+    rhs = rhs - a[:, [1]] @ q[:1] - a[:, [n - 2]] @ q[-1:]
+    # unknowns: λ0, λ1, then P_2 … P_{n−3} coordinate by coordinate; rows: 3 per point
+    free = a[:, 2 : n - 2]
+    blocks = [sparse.hstack([a[:, [1]] * d0[c], a[:, [n - 2]] * -d1[c]]
+                            + [free if k == c else sparse.csc_matrix(free.shape) for k in range(3)])
+              for c in range(3)]
+    big = sparse.vstack(blocks).tocsc()
+    b = np.concatenate([rhs[:, c] for c in range(3)])
     with warnings.catch_warnings():
         warnings.simplefilter("error", MatrixRankWarning)
         try:
-            c = spsolve(normal, inner.T @ rhs)
+            x = spsolve((big.T @ big).tocsc(), big.T @ b)
         except (MatrixRankWarning, RuntimeError):
             return None
-    c = np.asarray(c, float).reshape(n - 2, 3)
-    if not np.isfinite(c).all():
+    x = np.atleast_1d(np.asarray(x, float))
+    if not np.isfinite(x).all() or x[0] < 0 or x[1] < 0:
         return None
-    return np.vstack([q[:1], c, q[-1:]])
+    m = free.shape[1]
+    mid = x[2:].reshape(3, m).T
+    return np.vstack([q[:1], q[:1] + x[0] * d0, mid, q[-1:] - x[1] * d1, q[-1:]])
