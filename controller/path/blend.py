@@ -40,6 +40,22 @@ Length limit
     When it binds, d2 is shrunk: the deviation is then smaller than ε, never larger
     (G641: the blend starts closer to the corner than ADIS).
 
+Rounding over several short blocks (G642/G645, :func:`spanning_blends`)
+    Where the length limit binds at two or more consecutive corners of G642/G645 G1
+    blocks (a dense CAM polyline: the blend each corner needs is longer than half its
+    blocks), the corners of that chain are not rounded one by one: one curve replaces the
+    polyline from a point A on the block into the first corner to a point B on the block
+    out of the last, as the controller's smoothing does over several blocks.  A lies
+    min((1 + r)·d2(ε, β), l/2) before the first corner (the trim the corner asks for,
+    at most half its block, so the blend at the corner before keeps its half), B as far
+    after the last.  The curve is the least-squares cubic B-spline
+    (:func:`controller.path.compressor.fit_points`) of A, two points on each end's line, and
+    the corners, leaving A along the line in and arriving at B along the line out (tangent
+    continuous there, C2 inside), with knots inserted until every corner and line point is
+    within ε (CTOL or the machine tolerance).  A chain whose fit fails keeps its
+    one-by-one blends.  Each block of the chain owns the part of the curve between its
+    corners (the first block: from A, the last: to B).
+
 Which corners are rounded (every other corner runs as G64, with the knee rule)
     Only corners between two G1 lines (both non-zero length; zero-length blocks in
     between are skipped, as the path builder does) whose turn is above the builder's
@@ -75,6 +91,7 @@ from scipy.interpolate import BSpline, PPoly
 
 from controller.nc.blocks import Block, Motion, PathMode
 from controller.path.arclength import ArcLengthTable
+from controller.path.compressor import fit_points
 from controller.path.piecewise import PiecewiseCurve
 from controller.path.elements import CurveSegment, table_u_of_s
 from controller.path.path import KIND_NAMES
@@ -179,9 +196,7 @@ def plan_blend(blocks: Sequence[Block], i: int, j: int, settings: PathSettings,
             or a.motion is not Motion.LINEAR or b.motion is not Motion.LINEAR
             or any(_stops(blocks[k]) for k in range(i, j))):
         return None
-    distance, tolerance = modal.rounding_distance_mm, modal.contour_tolerance_mm
-    if tolerance is None:
-        tolerance = settings.rounding_tolerance_mm
+    distance, tolerance = modal.rounding_distance_mm, _tolerance(modal, settings)
     if modal.path_mode is not PathMode.ROUND_DISTANCE:
         distance = None
     if (distance if distance is not None else tolerance) <= 0.0:
@@ -198,6 +213,11 @@ def plan_blend(blocks: Sequence[Block], i: int, j: int, settings: PathSettings,
     if (1.0 + ratio) * d2 <= ZERO_LENGTH_MM:
         return None
     return CornerBlend(i, tuple(map(float, a.end_mm)), m1, m2, turn, d2, ratio, limited)
+
+
+def _tolerance(modal, settings: PathSettings) -> float:
+    """ε of a corner: ``CTOL=`` where programmed, else the machine rounding tolerance, mm."""
+    return settings.rounding_tolerance_mm if modal.contour_tolerance_mm is None else modal.contour_tolerance_mm
 
 
 def _direction(start, end) -> tuple[tuple[float, float, float], float]:
@@ -271,3 +291,129 @@ def blend_segments(blends: Sequence[CornerBlend]) -> list[BlendSegment]:
     table = ArcLengthTable(curve, 0.0, float(n))
     s_at = table.s_of_u(np.arange(n + 1, dtype=float))
     return [BlendSegment(curve, table, k, float(s_at[k]), float(s_at[k + 1])) for k in range(n)]
+
+
+# --- rounding over several short blocks ------------------------------------------------
+
+#: Points on each end's line (between A and the first corner, the last corner and B) that the
+#: spanning curve must also pass within ε of, so it stays on the line there.  Two points leave
+#: no room for a bulge of a cubic span between A and the corner (with A, the corner and the
+#: tangent that is five conditions on that part of the curve).
+LINE_POINTS = 2
+SPAN_MODES = (PathMode.ROUND_TOLERANCE, PathMode.ROUND_TANGENT)
+
+
+class SpanSegment(BlendSegment):
+    """The part u ∈ [u_a, u_b] of a spanning curve that one block owns (a BlendSegment: its
+    start is sampled like a blend start when it begins inside its block)."""
+
+    def __init__(self, curve: PiecewiseCurve, table: ArcLengthTable, u_a: float, u_b: float,
+                 s0: float, s1: float):
+        self.curve = curve
+        self.u_a, self.u_b = float(u_a), float(u_b)
+        self.table = _TableSlice(table, self.u_a, self.u_b, s0, s1)
+        self.length_mm = s1 - s0
+        self.shared_table, self.s0_mm = table, s0
+
+
+@dataclass(frozen=True, eq=False)
+class SpanningBlend:
+    """One curve over the blocks ``blocks`` (in order), replacing the corners ``corners``
+    (indices into the list given to :func:`spanning_blends`).
+
+    ``cut_in_mm`` is cut from the end of ``blocks[0]`` (A to its end), ``cut_out_mm`` from the
+    start of ``blocks[-1]``; ``segments[k]`` is the part of the curve that ``blocks[k]`` owns;
+    ``deviation_mm`` the largest distance |C(t_i) − Q_i| of a corner or line point.
+    """
+
+    corners: tuple[int, ...]
+    blocks: tuple[int, ...]
+    cut_in_mm: float
+    cut_out_mm: float
+    segments: tuple[SpanSegment, ...]
+    deviation_mm: float
+
+
+def spanning_blends(blocks: Sequence[Block], corners: Sequence[tuple[int, int, CornerBlend]],
+                    settings: PathSettings) -> list[SpanningBlend]:
+    """The chains of two or more consecutive length-limited G642/G645 corners, each as one curve.
+
+    ``corners``: (block in, block out, plan) of the rounded corners in path order (the builder's
+    list).  Consecutive means the block out of one corner is the block into the next.
+    """
+    out, k, n = [], 0, len(corners)
+    while k < n:
+        m = k
+        while (m + 1 < n and _spans(blocks, corners[m]) and _spans(blocks, corners[m + 1])
+               and corners[m][1] == corners[m + 1][0]):
+            m += 1
+        if m > k:
+            span = _spanning_blend(blocks, corners, k, m, settings)
+            if span is not None:
+                out.append(span)
+        k = m + 1
+    return out
+
+
+def _spans(blocks, corner) -> bool:
+    i, _, plan = corner
+    return plan.limited and blocks[i].modal.path_mode in SPAN_MODES
+
+
+def _spanning_blend(blocks, corners, k: int, m: int, settings: PathSettings) -> SpanningBlend | None:
+    chain = corners[k : m + 1]
+    eps = min(_tolerance(blocks[i].modal, settings) for i, _, _ in chain)
+    first, last = chain[0], chain[-1]
+    m_in, m_out = np.asarray(first[2].direction_in), np.asarray(last[2].direction_out)
+    corner_pts = np.array([c[2].corner_mm for c in chain], float)
+    l_in = math.dist(blocks[first[0]].start_mm, blocks[first[0]].end_mm)
+    l_out = math.dist(blocks[last[1]].start_mm, blocks[last[1]].end_mm)
+    want_in = (1.0 + first[2].ratio) * zhao_d2_mm(eps, 0.5 * first[2].turn_rad)
+    want_out = (1.0 + last[2].ratio) * zhao_d2_mm(eps, 0.5 * last[2].turn_rad)
+    cut_in, cut_out = min(want_in, 0.5 * l_in), min(want_out, 0.5 * l_out)
+    f = np.arange(LINE_POINTS + 1)[:, None] / (LINE_POINTS + 1)  # 0, 1/3, 2/3
+    head = corner_pts[0] - (1.0 - f) * cut_in * m_in  # A and the line points before the first corner
+    tail = corner_pts[-1] + (f[1:] * cut_out) * m_out
+    b_pt = corner_pts[-1] + cut_out * m_out
+    # the corners and the middle of each block between them (so the polyline is close to the
+    # curve both ways): corner q is row 2q of `inner`
+    mids = 0.5 * (corner_pts[:-1] + corner_pts[1:])
+    inner = np.empty((2 * len(corner_pts) - 1, 3))
+    inner[0::2], inner[1::2] = corner_pts, mids
+    pts = np.vstack([head, inner, tail, b_pt])
+    t = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    fit = fit_points(t, pts, 3, 1, eps, tangents=(m_in, m_out))
+    if fit is None:
+        return None
+    knots, coef, dev = fit
+    polyline = np.vstack([head[:1], corner_pts, b_pt[None]])  # segment 0: A → first corner
+    n_c = len(corner_pts)
+    seg_of_row = np.concatenate([np.zeros(len(head), np.intp), np.repeat(np.arange(1, n_c + 1), 2)[:-1],
+                                 np.full(len(tail) + 1, n_c, np.intp)])
+    u_check = np.linspace(0.0, float(t[-1]), 8 * len(t) + 1)
+    row = np.clip(np.searchsorted(t, u_check, side="right") - 1, 0, len(t) - 1)
+    if _polyline_distance(BSpline(knots, coef, 3)(u_check), polyline, seg_of_row[row]).max() > eps:
+        return None  # the curve leaves the contour tolerance between its points
+    curve = PiecewiseCurve.from_bspline(knots, coef, 3)
+    table = ArcLengthTable(curve, 0.0, float(t[-1]))
+    u = np.concatenate([[0.0], t[len(head) : len(head) + len(inner) : 2], [t[-1]]])
+    s_at = table.s_of_u(u)
+    segments = tuple(SpanSegment(curve, table, u[q], u[q + 1], float(s_at[q]), float(s_at[q + 1]))
+                     for q in range(len(u) - 1))
+    block_list = (first[0],) + tuple(c[1] for c in chain)
+    return SpanningBlend(tuple(range(k, m + 1)), block_list, cut_in, cut_out, segments, dev)
+
+
+def _polyline_distance(q: np.ndarray, vertices: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """Distance (N,) of points q (N, 3) to the segments near[i] − 1 … near[i] + 1 of the
+    polyline through ``vertices`` (exact per segment; an upper bound of the distance to the
+    whole polyline)."""
+    a, b = vertices[:-1], vertices[1:]
+    out = np.full(len(q), np.inf)
+    for k in (-1, 0, 1):
+        seg = np.clip(near + k, 0, len(a) - 1)
+        ab = b[seg] - a[seg]
+        d = q - a[seg]
+        t = np.clip(np.einsum("ij,ij->i", d, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
+        out = np.minimum(out, np.linalg.norm(d - t[:, None] * ab, axis=1))
+    return out

@@ -36,7 +36,7 @@ import numpy as np
 from controller.errors import NcProgramError
 from controller.nc.blocks import Block, Motion, PathMode, SplineKind
 from controller.path.blend import (
-    BLEND_KIND_CODE, ROUNDING_MODES, BlendSegment, blend_segments, plan_blend,
+    BLEND_KIND_CODE, ROUNDING_MODES, BlendSegment, blend_segments, plan_blend, spanning_blends,
 )
 from controller.path.bsplines import (
     SplineBuild, build_bezier, build_bspline, build_nurbs_fanuc, build_nurbs_linuxcnc,
@@ -376,16 +376,25 @@ def _round_corners(blocks, cols: _Blocks, settings: PathSettings) -> dict[int, l
             corners.append((i, j, blend))
     if not corners:
         return {}
-    trims: dict[int, list] = {}  # block -> [cut at the start, cut at the end, blend segment]
+    trims: dict[int, list] = {}  # block -> [cut at the start, cut at the end, blend segment, leading segment]
+    spans = spanning_blends(blocks, corners, settings)  # chains of short blocks: one curve each
+    for span in spans:
+        first, *inner, last = span.blocks
+        trims.setdefault(first, [0.0, 0.0, None, None])[1:3] = [span.cut_in_mm, span.segments[0]]
+        for k, seg in zip(inner, span.segments[1:-1]):
+            trims[k] = [float(cols.length[k]), 0.0, None, seg]
+        trims.setdefault(last, [0.0, 0.0, None, None])[0::3] = [span.cut_out_mm, span.segments[-1]]
+    spanned = {c for span in spans for c in span.corners}
+    corners = [c for n, c in enumerate(corners) if n not in spanned]
     for (i, j, blend), seg in zip(corners, blend_segments([c[2] for c in corners])):
-        trims.setdefault(i, [0.0, 0.0, None])[1:] = [blend.trim_mm, seg]
-        trims.setdefault(j, [0.0, 0.0, None])[0] = blend.trim_mm
+        trims.setdefault(i, [0.0, 0.0, None, None])[1:3] = [blend.trim_mm, seg]
+        trims.setdefault(j, [0.0, 0.0, None, None])[0] = blend.trim_mm
     pieces = {}
-    for k, (cut_start, cut_end, seg) in trims.items():
+    for k, (cut_start, cut_end, seg, lead) in trims.items():
         length = float(cols.length[k])
         start, end = np.asarray(cols.starts[k], float), np.asarray(cols.ends[k], float)
         m = (end - start) / length
-        pieces[k] = []
+        pieces[k] = [] if lead is None else [(CURVE, lead, lead.length_mm, BLEND_KIND_CODE, k, k)]
         if length - cut_start - cut_end > ZERO_LENGTH_MM:
             pieces[k].append((LINE, (tuple(start + cut_start * m), tuple(end - cut_end * m)),
                               length - cut_start - cut_end, 0, k, k))

@@ -19,12 +19,13 @@ import numpy as np
 from controller.errors import NcProgramError
 from controller.nc.blocks import Block, Motion, PathMode
 from controller.path.blend import (
-    BLEND_KIND_CODE, ROUNDING_MODES, BlendSegment, blend_segments, plan_blend,
+    BLEND_KIND_CODE, ROUNDING_MODES, BlendSegment, blend_segments, plan_blend, spanning_blends,
 )
 from controller.path.builder import (
-    _INTERPOLATING, _SPLINE_CODE, _build_spline, _Group, _joints, _piece_tangent, _spline_pieces,
-    _start_tangent,
+    _COMPRESSED_CODE, _INTERPOLATING, _SPLINE_CODE, _build_spline, _Group, _joints, _piece_tangent,
+    _spline_pieces, _start_tangent,
 )
+from controller.path.compressor import compress_runs
 from controller.path.elements import ARC, CURVE, LINE, Geometry
 from controller.path.frenet import freeze
 from controller.path.interpolating import build_interpolating
@@ -68,6 +69,31 @@ def _group_blocks(blocks: tuple[Block, ...], settings: PathSettings) -> list[_Gr
     return groups
 
 
+def _compress(blocks, groups: list[_Group], settings: PathSettings) -> list[_Group]:
+    """The compressor's runs (controller.path.compressor) replace their line and zero groups."""
+    n = len(blocks)
+    eligible = np.array([b.motion is Motion.LINEAR and not _stops_here(b) for b in blocks], bool)
+    kind_of = {g.first: g.kind for g in groups}
+    eligible &= np.array([kind_of.get(i) in ("line", "zero") for i in range(n)], bool)
+    length = np.array([math.dist(b.start_mm, b.end_mm) if b.motion in (Motion.RAPID, Motion.LINEAR)
+                       and kind_of.get(i) == "line" else 0.0 for i, b in enumerate(blocks)])
+    runs = compress_runs(blocks, eligible, length, settings.compressor)
+    if not runs:
+        return groups
+    out, r = [], 0
+    for group in groups:
+        while r < len(runs) and runs[r].last < group.first:
+            r += 1
+        if r < len(runs) and runs[r].first <= group.first <= runs[r].last:
+            if group.first == runs[r].first:
+                merged = _Group("compressed", runs[r].first, runs[r].last)
+                _spline_pieces(merged, runs[r].build, settings, _COMPRESSED_CODE)
+                out.append(merged)
+            continue
+        out.append(group)
+    return out
+
+
 def _neighbour(groups: list[_Group], g: int, step: int) -> _Group | None:
     k = g + step
     while 0 <= k < len(groups) and groups[k].kind == "zero":
@@ -93,6 +119,7 @@ def _build(blocks: tuple[Block, ...], settings: PathSettings) -> Path:
     groups = _group_blocks(blocks, settings)
     for group in groups:
         _build_group(group, blocks, settings)
+    groups = _compress(blocks, groups, settings)
     for g, group in enumerate(groups):
         if group.kind == "spline" and blocks[group.first].spline.kind in _INTERPOLATING:
             before, after = _neighbour(groups, g, -1), _neighbour(groups, g, +1)
@@ -121,16 +148,26 @@ def _round_corners(blocks, groups: list[_Group], settings: PathSettings) -> None
         previous = g if group.kind == "line" else None
     if not corners:
         return
-    trims: dict[int, list] = {}  # group -> [cut at the start, cut at the end, blend segment]
+    trims: dict[int, list] = {}  # group -> [cut at the start, cut at the end, blend segment, leading segment]
+    group_of = {groups[g].first: g for g, _, _ in corners} | {groups[g].first: g for _, g, _ in corners}
+    spans = spanning_blends(blocks, [(groups[a].first, groups[b].first, c) for a, b, c in corners], settings)
+    for span in spans:  # one curve over several short blocks
+        g_first, *g_inner, g_last = (group_of[k] for k in span.blocks)
+        trims.setdefault(g_first, [0.0, 0.0, None, None])[1:3] = [span.cut_in_mm, span.segments[0]]
+        for g, seg in zip(g_inner, span.segments[1:-1]):
+            trims[g] = [groups[g].pieces[0][2], 0.0, None, seg]
+        trims.setdefault(g_last, [0.0, 0.0, None, None])[0::3] = [span.cut_out_mm, span.segments[-1]]
+    spanned = {c for span in spans for c in span.corners}
+    corners = [c for n, c in enumerate(corners) if n not in spanned]
     for (g_in, g_out, blend), seg in zip(corners, blend_segments([c[2] for c in corners])):
-        trims.setdefault(g_in, [0.0, 0.0, None])[1:] = [blend.trim_mm, seg]
-        trims.setdefault(g_out, [0.0, 0.0, None])[0] = blend.trim_mm
-    for g, (cut_start, cut_end, seg) in trims.items():
+        trims.setdefault(g_in, [0.0, 0.0, None, None])[1:3] = [blend.trim_mm, seg]
+        trims.setdefault(g_out, [0.0, 0.0, None, None])[0] = blend.trim_mm
+    for g, (cut_start, cut_end, seg, lead) in trims.items():
         group = groups[g]
         _, (start, end), length, kind_code, first, last = group.pieces[0]
         a, b = np.asarray(start, float), np.asarray(end, float)
         m = (b - a) / length
-        group.pieces = []
+        group.pieces = [] if lead is None else [(CURVE, lead, lead.length_mm, BLEND_KIND_CODE, first, last)]
         if length - cut_start - cut_end > ZERO_LENGTH_MM:
             group.pieces.append((LINE, (tuple(a + cut_start * m), tuple(b - cut_end * m)),
                                  length - cut_start - cut_end, kind_code, first, last))
@@ -148,7 +185,7 @@ def _cycle_events(blocks, groups, events, block_s, length_mm, times) -> list[Pat
                 b = blocks[i]
                 if b.motion is Motion.EVENT and b.stop_code.upper() in ("M5", "M05"):
                     reached = 0.0
-                elif group.kind in ("line", "arc", "spline") and b.motion is not Motion.RAPID:
+                elif group.kind in ("line", "arc", "spline", "compressed") and b.motion is not Motion.RAPID:
                     rpm = b.modal.spindle_rpm
                     if rpm != reached and rpm != 0.0:
                         out.append(PathEvent("spindle", float(block_s[i]), i, b.line,
@@ -190,7 +227,7 @@ def _layout(blocks, groups: list[_Group], settings: PathSettings) -> Path:
             rows.append((family, len(store), s, length, kind_code, first, last))
             store.append(geom)
             s += length
-        if group.kind == "spline":
+        if group.kind in ("spline", "compressed"):
             local = group.block_local_s
             block_s[group.first : group.last + 1] = s0 + local
             block_end[group.first : group.last + 1] = s0 + np.append(local[1:], group.end_local_s)

@@ -196,8 +196,10 @@ def test_zero_adis_or_ctol_is_no_rounding(text):
 
 
 def test_length_limit_shrinks_the_blend_and_blends_never_overlap():
-    eps, beta = 0.1, math.pi / 4  # 2ε/sin β = 0.283 mm would need 0.354 mm of each line
-    path, prog = path_of("G642 CTOL=0.1 G1 X5 F1000\nY0.4\nX0\nM30")
+    """G641 (G642 rounds such a chain of limited corners with one curve: next test)."""
+    eps, beta = 0.1, math.pi / 4  # ADIS = (1 + r)·2ε/sin β: d2 = 0.283 mm would need 0.354 mm of each line
+    adis = (1 + DEFAULT_RATIO) * 2 * eps / math.sin(beta)
+    path, prog = path_of(f"G641 ADIS={adis:.6f} G1 X5 F1000\nY0.4\nX0\nM30")
     blends = blend_elements(path)
     assert len(blends) == 2
     d2 = 0.4 / (2 * (1 + DEFAULT_RATIO))  # half of the 0.4 mm line each
@@ -393,6 +395,21 @@ def segment_distance(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.norm(q[:, None, :] - foot, axis=2).min(axis=1)
 
 
+def span_groups(path) -> list[tuple[int, int]]:
+    """(first, last) element of each G642 curve over several blocks (SpanSegments of one curve)."""
+    from controller.path.blend import SpanSegment
+
+    geo, groups = path.geometry, []
+    for e in blend_elements(path):
+        seg = geo.curves[geo.member[e]]
+        if isinstance(seg, SpanSegment):
+            if groups and groups[-1][2] is seg.curve and groups[-1][1] == e - 1:
+                groups[-1][1] = e
+            else:
+                groups.append([e, e, seg.curve])
+    return [(f, l) for f, l, _ in groups]
+
+
 def hausdorff_to_polyline(path, pts: np.ndarray) -> float:
     """Two-sided distance of the path from the polyline, independent of controller.path.error.
 
@@ -407,7 +424,24 @@ def hausdorff_to_polyline(path, pts: np.ndarray) -> float:
     s = path.sample_s(0.05)
     worst = max(worst, float(segment_distance(path.evaluate(s, 0)[0], a, b).max()))
     t = path.element_table
+    spans = span_groups(path)
+    for first, last in spans:  # a curve over several blocks: its legs are the blocks' lines it replaces
+        s0, s1 = t.s_start_mm[first], t.s_start_mm[last] + t.length_mm[last]
+        sb = np.linspace(s0, s1, 4001)
+        curve = path.evaluate(sb, 0)[0]
+        worst = max(worst, float(segment_distance(curve, a, b).max()))
+        vertices = np.vstack([curve[:1], pts[t.first_block[first] + 1 : t.first_block[last] + 1], curve[-1:]])
+        legs = np.concatenate([p + np.linspace(0, 1, 21)[:-1, None] * (q - p) for p, q in zip(vertices[:-1], vertices[1:])]
+                              + [vertices[-1:]])
+        sampled = np.linalg.norm(legs[:, None, :] - curve[None], axis=2).min(axis=1)
+        for q, d in zip(legs, sampled):
+            if d > worst:
+                d = distance_to_point(path, s0, s1, q)
+            worst = max(worst, d)
+    in_span = {e for first, last in spans for e in range(first, last + 1)}
     for e in blend_elements(path):
+        if e in in_span:
+            continue
         s0, length = t.s_start_mm[e], t.length_mm[e]
         sb = np.linspace(s0, s0 + length, 4001)
         curve = path.evaluate(sb, 0)[0]
@@ -434,7 +468,10 @@ def test_blended_polyline_stays_within_the_tolerance_and_tangent_continuous(pts,
     # a turn within rounding of the tangent tolerance may flip on the trimmed line: not a case
     assume(np.all(np.abs(plain.joint_table.angle_rad - PathSettings().tangent_tolerance_rad) > 1e-9))
     corners = int(np.sum(~plain.joint_table.tangent_continuous))
-    assert len(blend_elements(path)) == corners
+    # every corner is rounded: by its own blend, or inside a curve over several blocks (one
+    # element per block, so a curve over k + 1 blocks rounds k corners)
+    spans = span_groups(path)
+    assert len(blend_elements(path)) - len(spans) == corners
     assert np.all(path.joint_table.tangent_continuous)
     assert np.all(path.element_table.length_mm > 0)
     assert hausdorff_to_polyline(path, pts) <= eps + 1e-9

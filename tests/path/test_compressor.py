@@ -291,3 +291,21 @@ def test_property_every_programmed_point_within_tolerance(case):
     left = path.evaluate(np.nextafter(s, -np.inf), 0)[0]
     right = path.evaluate(s, 0)[0]
     assert np.abs(left - right).max() <= 1e-9
+
+
+@pytest.mark.parametrize("mode", ["COMPCAD", "COMPON", "G642 CTOL=0.01", "COMPCURV G642 CTOL=0.005"])
+def test_columnar_builder_matches_the_per_block_reference(mode):
+    """build_path and the per-block reference (tests/path/builder_reference.py) agree on dense
+    polylines with the compressor or G642 over short blocks, with zero-length blocks, a corner,
+    a feed change and a G0 in between."""
+    from tests.path.test_builder_fast import assert_same_as_reference
+
+    th = np.linspace(0.0, 1.2, 120)
+    a = np.c_[40.0 * np.cos(th), 40.0 * np.sin(th)]
+    a = np.insert(a, 30, a[29], axis=0)
+    b = a[-1] + np.c_[np.linspace(0.2, 8.0, 40), np.zeros(40)]
+    text = program(np.vstack([a, b]), mode).splitlines()
+    text.insert(3 + 60, "F1500")
+    text.insert(3 + 90, "G0 X0 Y10\nG1 X0.2 Y10.1")
+    prog = read_program("t.mpf", text="\n".join(text))
+    assert_same_as_reference(prog.blocks)
