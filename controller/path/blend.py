@@ -38,7 +38,8 @@ Length limit
     d1 + d2 ≤ half of the shorter adjacent line (d2 ≤ min(l1, l2)/(2(1+r)), DOMAIN.md
     §2), so two blends on one line never overlap and the line never runs backwards.
     When it binds, d2 is shrunk: the deviation is then smaller than ε, never larger
-    (G641: the blend starts closer to the corner than ADIS).
+    (G641: the blend starts closer to the corner than ADIS).  In G642/G645 a chain of two
+    or more corners where it binds is rounded over several blocks instead (below).
 
 Rounding over several short blocks (G642/G645, :func:`spanning_blends`)
     Where the length limit binds at two or more consecutive corners of G642/G645 G1

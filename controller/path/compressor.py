@@ -39,10 +39,19 @@ Continuity by mode (DOMAIN.md §2)
     ``COMPON_MAX_BLOCKS`` blocks (the Siemens description: up to 10 blocks per
     polynomial).  COMPCURV: quintic, inner knots tripled (C2).  COMPCAD: cubic, simple
     knots (C2), any number of blocks.
+End tangents (:func:`fit_points`, used by G642 over several blocks, :mod:`controller.path.blend`)
+    Optionally the second and second-last control points lie on the lines through the end
+    points along given directions (P_1 = Q_0 + λ0·d0, P_{n−1} = Q_m − λ1·d1, λ ≥ 0 unknowns
+    of the same least-squares problem), so the curve leaves and arrives tangent to its
+    neighbouring lines.  The compressor itself fits without them (its runs end at corners,
+    other motion or a feed change, where vcnc's path has a joint anyway).
 Ownership
     Block j of the run owns the curve from the parameter of its start point to that of its
     end point (:attr:`~controller.path.bsplines.SplineBuild.block_u`), so every point of
     the curve names the NC line it came from.
+
+Not modelled: G642 rounding at the ends of a compressed curve (the blend rounds line–line
+corners only: a corner kept by the compressor runs with the knee rule, as at any curve).
 
 The curve is a :class:`~controller.path.piecewise.PiecewiseCurve` of kind "compressed"
 (:data:`~controller.path.path.KIND_NAMES`); the builder places it like a BSPLINE curve.
