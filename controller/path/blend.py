@@ -92,7 +92,7 @@ from scipy.interpolate import BSpline, PPoly
 
 from controller.nc.blocks import Block, Motion, PathMode
 from controller.path.arclength import ArcLengthTable
-from controller.path.compressor import fit_points
+from controller.path.compressor import fit_points, polyline_distance
 from controller.path.piecewise import PiecewiseCurve
 from controller.path.elements import CurveSegment, table_u_of_s
 from controller.path.path import KIND_NAMES
@@ -393,7 +393,7 @@ def _spanning_blend(blocks, corners, k: int, m: int, settings: PathSettings) -> 
                                  np.full(len(tail) + 1, n_c, np.intp)])
     u_check = np.linspace(0.0, float(t[-1]), 8 * len(t) + 1)
     row = np.clip(np.searchsorted(t, u_check, side="right") - 1, 0, len(t) - 1)
-    if _polyline_distance(BSpline(knots, coef, 3)(u_check), polyline, seg_of_row[row]).max() > eps:
+    if polyline_distance(BSpline(knots, coef, 3)(u_check), polyline, seg_of_row[row]).max() > eps:
         return None  # the curve leaves the contour tolerance between its points
     curve = PiecewiseCurve.from_bspline(knots, coef, 3)
     table = ArcLengthTable(curve, 0.0, float(t[-1]))
@@ -404,17 +404,3 @@ def _spanning_blend(blocks, corners, k: int, m: int, settings: PathSettings) -> 
     block_list = (first[0],) + tuple(c[1] for c in chain)
     return SpanningBlend(tuple(range(k, m + 1)), block_list, cut_in, cut_out, segments, dev)
 
-
-def _polyline_distance(q: np.ndarray, vertices: np.ndarray, near: np.ndarray) -> np.ndarray:
-    """Distance (N,) of points q (N, 3) to the segments near[i] − 1 … near[i] + 1 of the
-    polyline through ``vertices`` (exact per segment; an upper bound of the distance to the
-    whole polyline)."""
-    a, b = vertices[:-1], vertices[1:]
-    out = np.full(len(q), np.inf)
-    for k in (-1, 0, 1):
-        seg = np.clip(near + k, 0, len(a) - 1)
-        ab = b[seg] - a[seg]
-        d = q - a[seg]
-        t = np.clip(np.einsum("ij,ij->i", d, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
-        out = np.minimum(out, np.linalg.norm(d - t[:, None] * ab, axis=1))
-    return out

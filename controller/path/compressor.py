@@ -211,28 +211,36 @@ def fit_run(pts: np.ndarray, mode: Compressor, tol_mm: float,
     was found (see the module docstring).
     """
     degree, mult = MODE_SPLINE[mode]
-    t = chord_parameters(pts)
+    data = np.empty((2 * len(pts) - 1, 3))  # the points and the middle of each block between them
+    data[0::2], data[1::2] = pts, 0.5 * (pts[:-1] + pts[1:])
+    t_data = chord_parameters(data)
+    t = t_data[0::2]
     inner = ()
     if mode is Compressor.COMPON:
         keep = np.concatenate([[True], np.diff(t) > ZERO_LENGTH_MM])
         inner = tuple(t[keep][COMPON_MAX_BLOCKS : int(keep.sum()) - 1 : COMPON_MAX_BLOCKS])
-    fit = fit_points(t, pts, degree, mult, tol_mm, inner=inner, max_rounds=max_rounds)
+    fit = fit_points(t_data, data, degree, mult, tol_mm, inner=inner, max_rounds=max_rounds,
+                     between=True)
     if fit is None:
         return None
-    knots, coef, dev = fit
+    knots, coef, _ = fit
+    dev = float(np.linalg.norm(BSpline(knots, coef, degree)(t) - pts, axis=1).max())
     return PiecewiseCurve.from_bspline(knots, coef, degree), t, dev
 
 
 def fit_points(t: np.ndarray, pts: np.ndarray, degree: int, mult: int, tol_mm: float,
                tangents: tuple[np.ndarray, np.ndarray] | None = None, inner=(),
-               max_rounds: int = 64) -> tuple[np.ndarray, np.ndarray, float] | None:
+               max_rounds: int = 64, between: bool = False) -> tuple[np.ndarray, np.ndarray, float] | None:
     """Knots, control points and largest |C(t_i) − Q_i| of the fit of ``pts`` (m + 1, 3) at
     parameters ``t`` (non-decreasing, mm) within ``tol_mm``, or None (module docstring).
 
     ``tangents`` (unit start and end directions): the second and the second-last control
     points lie on the lines through the end points along them, at distances ≥ 0 the fit
     chooses, so the curve leaves and arrives along those directions (tangent continuous
-    with the neighbouring lines).  ``inner``: initial inner knots.  Each round splits every
+    with the neighbouring lines).  ``inner``: initial inner knots.  ``between``: also the
+    curve between the points (:data:`BETWEEN_SAMPLES` per interval) must be within
+    ``tol_mm`` of the polyline through them (distance to its three nearest segments, an upper
+    bound of the exact one); a span where it is not is split like one with a point out.  Each round splits every
     span that has a point out of tolerance (at most ``max_rounds``; a run of m points needs
     about log2(m)).
     """
@@ -248,14 +256,20 @@ def fit_points(t: np.ndarray, pts: np.ndarray, degree: int, mult: int, tol_mm: f
         coef = _lsq_fixed_ends(tk, qk, knots, degree, tangents)
         if coef is None:
             return None
-        err = np.linalg.norm(BSpline(knots, coef, degree)(tk) - qk, axis=1)
+        spl = BSpline(knots, coef, degree)
+        err = np.linalg.norm(spl(tk) - qk, axis=1)
         bad = err > tol_mm
-        if not bad.any():
-            return knots, coef, float(err.max())
         edges = np.concatenate([[0.0], inner, [length]])
         span = np.clip(np.searchsorted(edges, tk, side="right") - 1, 0, len(edges) - 2)
+        bad_spans = set(span[bad].tolist())
+        if between and not bad_spans:
+            u, off = _between_samples(tk)
+            far = polyline_distance(spl(u), qk, off) > tol_mm
+            bad_spans = set(np.clip(np.searchsorted(edges, u[far], side="right") - 1, 0, len(edges) - 2).tolist())
+        if not bad_spans:
+            return knots, coef, float(err.max())
         new = []
-        for s in np.unique(span[bad]).tolist():
+        for s in sorted(bad_spans):
             inside = tk[(tk > edges[s]) & (tk < edges[s + 1])]
             if len(inside) < 2:
                 continue  # cannot split without an empty half
@@ -266,6 +280,34 @@ def fit_points(t: np.ndarray, pts: np.ndarray, degree: int, mult: int, tol_mm: f
             return None
         inner = sorted(inner + new)
     return None
+
+
+#: Samples of the curve per interval between two data points for ``fit_points(between=True)``.
+#: With the points themselves and the block middles as data, 8 samples resolve a cubic's bulge
+#: between two data points (at most one inner extremum per coordinate per span piece).
+BETWEEN_SAMPLES = 8
+
+
+def _between_samples(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Parameters strictly inside each data interval (BETWEEN_SAMPLES each) and their interval."""
+    f = np.arange(1, BETWEEN_SAMPLES) / BETWEEN_SAMPLES
+    u = (t[:-1, None] + np.diff(t)[:, None] * f[None, :]).ravel()
+    return u, np.repeat(np.arange(len(t) - 1), len(f))
+
+
+def polyline_distance(q: np.ndarray, vertices: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """Distance (N,) of points q (N, 3) to the segments near[i] − 1 … near[i] + 1 of the
+    polyline through ``vertices`` (exact per segment; an upper bound of the distance to the
+    whole polyline)."""
+    a, b = vertices[:-1], vertices[1:]
+    out = np.full(len(q), np.inf)
+    for k in (-1, 0, 1):
+        seg = np.clip(near + k, 0, len(a) - 1)
+        ab = b[seg] - a[seg]
+        d = q - a[seg]
+        t = np.clip(np.einsum("ij,ij->i", d, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
+        out = np.minimum(out, np.linalg.norm(d - t[:, None] * ab, axis=1))
+    return out
 
 
 def _lsq_fixed_ends(t: np.ndarray, q: np.ndarray, knots: np.ndarray, degree: int,

@@ -14,7 +14,7 @@ from scipy.optimize import minimize_scalar
 from controller.errors import MachineConfigError
 from controller.nc import read_program
 from controller.nc.blocks import Compressor
-from controller.path import PathSettings, build_path
+from controller.path import PathSettings, build_path, interpolation_error
 from controller.path.compressor import MODE_SPLINE, chord_parameters, fit_run
 from controller.path.settings import CompressorSettings
 from machine_models import load_machine
@@ -210,6 +210,16 @@ def test_nc_lines_are_kept():
     assert np.linalg.norm(at_end - programmed, axis=1).max() <= TOL_MM + 1e-12
 
 
+def test_a_long_block_inside_a_run_is_followed_within_tolerance():
+    """A 5 mm block among 1 mm chords (a lead-in): the curve stays within the tolerance of the
+    whole polyline, not only of its points (the fit also checks the curve between them)."""
+    x = np.r_[0.0, 5.0, 5.0 + np.cumsum(np.full(30, 0.98))]
+    pts = np.c_[x, np.zeros_like(x), np.where(x > 5.0, 0.17 * (x - 5.0) + 0.002 * (x - 5.0) ** 2, 0.0)]
+    path, prog = path_of(program(pts))
+    assert "compressed" in kinds(path)
+    assert interpolation_error(path).max_mm <= TOL_MM + 1e-9
+
+
 def test_zero_length_blocks_inside_a_run_keep_their_place():
     x = 5.0 + 0.2 * np.arange(1, 21)
     pts = np.c_[x, 0.02 * x**2]
@@ -244,7 +254,7 @@ def test_fit_run_direct():
     x = np.linspace(0.0, 10.0, 101)
     pts = np.c_[x, 0.05 * x**2, np.zeros_like(x)]
     curve, t, dev = fit_run(pts, Compressor.COMPCAD, 1e-4)
-    np.testing.assert_array_equal(t, chord_parameters(pts))
+    np.testing.assert_allclose(t, chord_parameters(pts), rtol=1e-14, atol=1e-14)  # summed with the block middles
     c = curve.derivatives(t, 0)[0]
     np.testing.assert_allclose(c[[0, -1]], pts[[0, -1]], atol=1e-12)
     assert np.linalg.norm(c - pts, axis=1).max() == pytest.approx(dev, rel=1e-9) and dev <= 1e-4
@@ -286,6 +296,8 @@ def test_property_every_programmed_point_within_tolerance(case):
     path, prog = path_of(program(pts, mode, head=f"G90 G64 F3000 CTOL={tol}"))
     dev = point_deviations(path, prog, 0)
     assert dev.max() <= tol + 1e-3
+    # two-sided: the path within the tolerance of the programmed polyline (controller.path.error)
+    assert interpolation_error(path).max_mm <= tol + 1e-6
     # and the path is continuous where elements meet
     s = path.geometry.s_start_mm[1:]
     left = path.evaluate(np.nextafter(s, -np.inf), 0)[0]
