@@ -36,11 +36,12 @@ import numpy as np
 from controller.errors import NcProgramError
 from controller.nc.blocks import Block, Motion, PathMode, SplineKind
 from controller.path.blend import (
-    BLEND_KIND_CODE, ROUNDING_MODES, BlendSegment, blend_segments, plan_blend,
+    BLEND_KIND_CODE, ROUNDING_MODES, BlendSegment, blend_segments, plan_blend, spanning_blends,
 )
 from controller.path.bsplines import (
     SplineBuild, build_bezier, build_bspline, build_nurbs_fanuc, build_nurbs_linuxcnc,
 )
+from controller.path.compressor import compress_runs, compressor_active
 from controller.path.piecewise import PiecewiseCurve
 from controller.path.rapids import dog_leg_points
 from controller.path.elements import ARC, CURVE, LINE, CurveSegment, Geometry
@@ -48,7 +49,7 @@ from controller.path.events import EventTimes, spindle_waits
 from controller.path.frenet import freeze
 from controller.path.interpolating import build_interpolating
 from controller.path.lines_arcs import ArcFamily, LineFamily, resolve_arc
-from controller.path.path import ElementTable, JointTable, Path, PathEvent
+from controller.path.path import KIND_NAMES, ElementTable, JointTable, Path, PathEvent
 from controller.path.settings import ZERO_LENGTH_MM, PathSettings, resolve_settings
 from controller.perf import paused_gc
 
@@ -57,6 +58,7 @@ _BLOCK_EVENTS = frozenset({"dwell", "stop", "program_end", "machine"})
 _SPLINE_CODE = {SplineKind.BSPLINE: 2, SplineKind.CSPLINE: 3, SplineKind.ASPLINE: 4,
                 SplineKind.CUBIC_BEZIER: 5, SplineKind.QUADRATIC_BSPLINE: 6, SplineKind.NURBS: 7}
 _INTERPOLATING = (SplineKind.CSPLINE, SplineKind.ASPLINE)
+_COMPRESSED_CODE = KIND_NAMES.index("compressed")
 
 
 class _Group:
@@ -277,11 +279,13 @@ def _build(blocks: tuple[Block, ...], settings: PathSettings) -> Path:
     cols = _Blocks(blocks, settings.events)
     splines = _spline_groups(blocks, cols)
     arcs = _build_arcs_and_splines(blocks, cols, splines, settings)
+    if compressor_active(blocks):  # COMPON/COMPCURV/COMPCAD runs become curves, placed like splines
+        splines = sorted(splines + _compressed(blocks, cols, settings), key=attrgetter("first"))
     spline_at = {}
     for group in splines:
         spline_at[group.first] = spline_at[group.last] = group
     for group in splines:
-        if blocks[group.first].spline.kind in _INTERPOLATING:
+        if group.kind == "spline" and blocks[group.first].spline.kind in _INTERPOLATING:
             before = _neighbour(cols, arcs, spline_at, group.first - 1, -1)
             after = _neighbour(cols, arcs, spline_at, group.last + 1, +1)
             t_in = _piece_tangent(before.pieces[-1], at_end=True) if before else None
@@ -292,6 +296,19 @@ def _build(blocks: tuple[Block, ...], settings: PathSettings) -> Path:
     if settings.axis_rapid_mm_s is not None:
         trimmed.update(_dog_legs(cols, settings.axis_rapid_mm_s))
     return _layout(blocks, cols, splines, arcs, trimmed, settings)
+
+
+def _compressed(blocks, cols: _Blocks, settings: PathSettings) -> list[_Group]:
+    """The G1 runs the compressor replaces by a curve (:mod:`controller.path.compressor`); their
+    blocks become spline blocks of the columns (no G642 blend inside a run)."""
+    eligible = cols.linear & ((cols.kind == _LINE) | (cols.kind == _ZERO)) & ~cols.stops
+    groups = []
+    for run in compress_runs(blocks, eligible, cols.length, settings.compressor):
+        group = _Group("compressed", run.first, run.last)
+        _spline_pieces(group, run.build, settings, _COMPRESSED_CODE)
+        cols.kind[run.first : run.last + 1] = _SPLINE
+        groups.append(group)
+    return groups
 
 
 def _dog_legs(cols: _Blocks, rates_mm_s) -> dict[int, list]:
@@ -359,16 +376,25 @@ def _round_corners(blocks, cols: _Blocks, settings: PathSettings) -> dict[int, l
             corners.append((i, j, blend))
     if not corners:
         return {}
-    trims: dict[int, list] = {}  # block -> [cut at the start, cut at the end, blend segment]
+    trims: dict[int, list] = {}  # block -> [cut at the start, cut at the end, blend segment, leading segment]
+    spans = spanning_blends(blocks, corners, settings)  # chains of short blocks: one curve each
+    for span in spans:
+        first, *inner, last = span.blocks
+        trims.setdefault(first, [0.0, 0.0, None, None])[1:3] = [span.cut_in_mm, span.segments[0]]
+        for k, seg in zip(inner, span.segments[1:-1]):
+            trims[k] = [float(cols.length[k]), 0.0, None, seg]
+        trims.setdefault(last, [0.0, 0.0, None, None])[0::3] = [span.cut_out_mm, span.segments[-1]]
+    spanned = {c for span in spans for c in span.corners}
+    corners = [c for n, c in enumerate(corners) if n not in spanned]
     for (i, j, blend), seg in zip(corners, blend_segments([c[2] for c in corners])):
-        trims.setdefault(i, [0.0, 0.0, None])[1:] = [blend.trim_mm, seg]
-        trims.setdefault(j, [0.0, 0.0, None])[0] = blend.trim_mm
+        trims.setdefault(i, [0.0, 0.0, None, None])[1:3] = [blend.trim_mm, seg]
+        trims.setdefault(j, [0.0, 0.0, None, None])[0] = blend.trim_mm
     pieces = {}
-    for k, (cut_start, cut_end, seg) in trims.items():
+    for k, (cut_start, cut_end, seg, lead) in trims.items():
         length = float(cols.length[k])
         start, end = np.asarray(cols.starts[k], float), np.asarray(cols.ends[k], float)
         m = (end - start) / length
-        pieces[k] = []
+        pieces[k] = [] if lead is None else [(CURVE, lead, lead.length_mm, BLEND_KIND_CODE, k, k)]
         if length - cut_start - cut_end > ZERO_LENGTH_MM:
             pieces[k].append((LINE, (tuple(start + cut_start * m), tuple(end - cut_end * m)),
                               length - cut_start - cut_end, 0, k, k))
