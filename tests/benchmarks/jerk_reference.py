@@ -24,26 +24,35 @@ For each axis i (T, K = dr/ds, d²r/ds² at the interval midpoints m_k):
 where Δt_k = h_k−1/(√b_k + √b_m,k−1) + h_k/(√b_k + √b_m,k) is the exact time between the two
 midpoints (b_m the midpoint values).  The jerk rows are the difference form of
 |T_i·b''/2 + 1.5·K_i·b' + Q_i·b|·√b ≤ j_i (the derivative of A along s is that expression);
-the difference form also sees a curvature jump between two nodes (the continuous form with Q
-would miss it).  Chord-error and look-ahead rules are controller rules, not machine limits: they
-are not part of the reference.
+the difference form also sees a curvature jump (the continuous form with Q would miss it).
 
-Solution: sequential linear programs (convex-concave procedure)
------------------------------------------------------------------
-Δt_k is a convex function of (b_k−1, b_k, b_k+1) (a sum of h/(√x + √y)).  Each LP replaces the
-rhs j·Δt_k(b) by its tangent at the last iterate b̂, which lies *below* it everywhere, so every
-LP solution meets the exact (non-linearised) jerk rows, and b̂ is feasible for the next LP: no
-damping is needed (the issue's rhs j/√b̂ is exact only at b = b̂ and needs damping).
+Curvature jumps.  At a tangent joint where the curvature jumps (line → spline with BTAN) the
+axis accelerations step: infinite jerk in the continuum, so exact rows would drive v → 0 there
+as the grid is refined.  The quantity the issue judges is the 1 ms finite difference, which
+sees a step δ as a jerk of at most 0.75·δ/τ; so around a jump the axis rows become
+|A_q − A_p| ≤ j·max(Δt_pq, τ) for every pair of midpoints p < jump ≤ q up to 3τ apart
+(τ = ``period_s``); the path acceleration keeps its ordinary row.  Chord-error and look-ahead
+rules are controller rules, not machine limits: they are not part of the reference.
+
+Solution: sequential linear programs (convex-concave procedure, trust region)
+-------------------------------------------------------------------------------
+Δt is a convex function of b (a sum of h/(√x + √y)).  Each LP replaces the rhs j·Δt(b) by its
+tangent at the last iterate b̂, which lies *below* it everywhere, so every LP solution meets the
+exact (non-linearised) rows; the issue's rhs j/√b̂ is exact only at b = b̂ and needs damping.
 
 Objective.  The first LP (velocity and acceleration rows only) maximises ∫v² ds = Σ h̄_k·b_k,
-the classical TOPP objective, whose optimum is also time-optimal without jerk rows.  With jerk
-rows Σ h̄·b is a poor proxy: the jerk allowance grows like 1/√b, and the LP parks nodes of small
-weight (the graded ones near rests) at almost zero speed to buy jerk for their neighbours
-(measured: a 34× path-jerk excess on 1 ms samples).  So every later LP minimises the cycle time
-linearised at b̂ (weights −∂T/∂b_k), and a line search on the segment b̂ → b_LP (all of it
-feasible; T is convex in b) takes its best point: T never increases on a grid.  scipy
-``linprog`` (HiGHS) solves each LP, rows scaled to their limit; the steps on one grid stop when
-T changes by less than ``rtol``.
+the classical TOPP objective, optimal without jerk rows (its time is reported as the jerk-free
+bound).  With jerk rows Σ h̄·b is a poor proxy: the jerk allowance grows as b falls, and the LP
+parks nodes of small weight at almost zero speed to buy jerk for their neighbours (measured: a
+34× path-jerk excess on 1 ms samples, and HiGHS failing on the 1/b̂ coefficients).  So the later
+LPs minimise the cycle time T linearised at b̂ (weights −∂T/∂b_k), each speed kept within a
+factor (1 + δ) of b̂'s: a step that lowers T is taken (δ doubles when the linear model predicted
+the gain well, halves when not), one that does not is refused (δ halves); on a grid the steps
+stop when T gains less than ``rtol``.  (A plain line search instead of the trust region crept:
+100 steps on a section of the test piece.)  scipy ``linprog`` (HiGHS dual simplex) solves each
+LP, rows scaled to their limit.  After each grid change the interpolated solution is scaled by
+the largest λ ≤ 1 that meets every exact row (:func:`feasible_scale`), so every iterate is
+feasible.
 
 Grid, rests and the check period.  The trajectory the LP stands for has a constant path
 acceleration on each interval, i.e. acceleration steps at the nodes; finite differences over
@@ -51,20 +60,21 @@ acceleration on each interval, i.e. acceleration steps at the nodes; finite diff
 (measured on the sine path: intervals up to τ/2 give 1 ms path-jerk ratios up to 1.005, up to
 τ/4 1.0003, the time moves by 2e-6).  So, with Δ = ``max_interval_s`` (τ/4):
 
-* near each rest the nodes follow the jerk-limited start s = J·(n·4Δ)³/6 (J the smallest jerk
-  limit) until their spacing reaches the uniform one: a 0.05 mm interval from rest would take
-  ~18 ms with its acceleration switched on as one step.  This is how b → 0 is handled: no floor
-  on b̂ (it would cost time at every stop), the exact Δt handles small b, and the only floor
-  is a numerical guard (``B_GUARD_MM2_S2``, 1 µm/s) for the tangent's division;
-* elsewhere the grid is uniform between rests and element boundaries, at most ``grid_mm`` and
-  at most the distance 0.8·F·4Δ (F the feed cap);
-* the LP steps run first on such a grid for 4Δ, then on one for Δ (split further where the
-  coarse solution would take longer than Δ per interval); after the steps on a grid converge,
-  intervals that still take too long are split and the steps repeated (``refinements``).
+* the LP steps run first on a coarse grid: uniform between rests and element boundaries, at
+  most ``grid_mm`` and 0.8·F·4Δ (F the feed cap), graded near each rest along the jerk-limited
+  start s = J·(n·4Δ)³/6 (J the smallest jerk limit; a 0.05 mm interval from rest would take
+  ~18 ms with its acceleration switched on as one step).  That is how b → 0 is handled: no floor
+  on b̂ (it would cost time at every stop), the exact Δt handles small b, and the only floor is
+  a numerical guard (``B_GUARD_MM2_S2``, 1 µm/s) for the tangent's division;
+* then on a grid spaced 0.8·Δ·v for the coarse solution's speed v (:func:`grid_for_speed`);
+* after the steps on a grid converge, intervals that still take longer than the level's limit
+  are split and the steps repeated (``refinements``).
 
 Self-check: :func:`self_check` samples s(t) every τ = 1 ms and differentiates r(s(t)) by
 backward differences (as the IPO limit checks do); ``ReferenceResult.check`` holds the largest
-ratio to each limit (1.0 = at the limit).
+ratio to each limit (1.0 = at the limit).  Around stops inside a path (knees) the path jerk
+reaches ~1.007 (the two constant-acceleration intervals meeting at the stop, both within one
+difference window); elsewhere ≤ 1.001 on the benchmark paths.
 """
 
 from __future__ import annotations
@@ -529,21 +539,6 @@ def _solve(g: _Grid, a_rows, extra, weight: np.ndarray, method: str, lower=None,
     return b, LpStep(matrix.shape[0], n, matrix.nnz, solve, cycle_time_s(g.s, b), n)
 
 
-def _line_search(s_mm: np.ndarray, b_old: np.ndarray, b_new: np.ndarray) -> np.ndarray:
-    """The point of the segment b_old → b_new with the least cycle time (T is convex in b; every
-    point of the segment satisfies the linearised rows, hence the exact ones)."""
-    if cycle_time_s(s_mm, b_new) <= cycle_time_s(s_mm, b_old):
-        return b_new
-    lo, hi = 0.0, 1.0
-    for _ in range(40):  # golden section on a convex function of one variable
-        m1, m2 = lo + 0.382 * (hi - lo), lo + 0.618 * (hi - lo)
-        if cycle_time_s(s_mm, b_old + m1 * (b_new - b_old)) <= cycle_time_s(s_mm, b_old + m2 * (b_new - b_old)):
-            hi = m2
-        else:
-            lo = m1
-    return b_old + 0.5 * (lo + hi) * (b_new - b_old)
-
-
 # --------------------------------------------------------------------------------------
 # Result and self-check
 # --------------------------------------------------------------------------------------
@@ -649,8 +644,8 @@ def _refine(s: np.ndarray, b: np.ndarray, max_interval_s: float) -> np.ndarray |
 
 def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: float = 0.05, *,
               overrides=(), feed_mm_s: float | None = None, period_s: float = 0.001,
-              max_interval_s: float | None = None, rtol: float = 1e-4, max_iterations: int = 40, max_refinements: int = 12,
-              method: str = "highs", objective: str = "time", progress: Callable[[str], None] | None = None) -> ReferenceResult:
+              max_interval_s: float | None = None, rtol: float = 1e-4, max_iterations: int = 40,
+              max_refinements: int = 12, method: str = "highs", progress: Callable[[str], None] | None = None) -> ReferenceResult:
     """The jerk-limited time-optimal traversal of a path (see the module docstring).
 
     Parameters
@@ -666,8 +661,10 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
         sine path: intervals up to τ/2 give path-jerk ratios up to 1.005, τ/4 1.0003; the
         time moves by 2e-6).  The LP steps run first on a grid of intervals up to four times that
         (at most ``grid_mm`` long), then on this one.
-    rtol : relative change of the cycle time between two LP steps that ends a round
-    method : scipy ``linprog`` method ("highs", "highs-ds", "highs-ipm")
+    rtol : a trust-region step gaining less than rtol·T ends the steps on a grid
+    max_iterations : LP steps per grid at most; max_refinements : grid refinement rounds at most
+    method : scipy ``linprog`` method ("highs", "highs-ds", "highs-ipm"; measured on a 5255-node
+        LP: dual simplex 1.8 s, interior point 3.5 s CPU)
 
     Returns
     -------
@@ -713,7 +710,10 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
                 f"{g.s.size} nodes, {step.solve_s:.2f} s)")
             if gain > 0.0:
                 b_hat, t_hat = b_lp, t_lp
-                delta = min(2.0 * delta, 4.0) if gain > 0.75 * predicted else (0.5 * delta if gain < 0.25 * predicted else delta)
+                if gain > 0.75 * predicted:
+                    delta = min(2.0 * delta, 4.0)
+                elif gain < 0.25 * predicted:
+                    delta *= 0.5
                 if gain <= rtol * t_hat:
                     return b_hat, True
             else:
