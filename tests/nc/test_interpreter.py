@@ -44,13 +44,16 @@ def test_block_skip_is_executed_with_a_warning():
     assert prog.warnings[0].loc.column == 1 and "block skip" in prog.warnings[0].message
 
 
-def test_endless_loop_is_reported():
-    src = LineSource("loop.mpf", b"LA: G1 X1 F100\nGOTOB LA\n")
-    interp = Interpreter(src, Dialect.SINUMERIK)
-    interp.max_executed = 1000
+def test_a_loop_that_never_repeats_its_state_stops_at_the_loop_limit():
+    """A counter without an end: the state differs at every pass, so only the limit stops it,
+    once the executed lines pass the lines of the file by the limit (tests/nc/test_loops.py has the rest)."""
+    src = LineSource("loop.mpf", b"G1 F100\nLA: R1=R1+1\nX=R1\nGOTOB LA\n")
+    interp = Interpreter(src, Dialect.SINUMERIK, loop_limit=1000)
     list(interp.run())
-    assert "endless loop" in interp.errors[0].message
-    assert interp.executed == 1001
+    (e,) = interp.errors
+    assert "endless loop? more than 1000 lines executed again (the loop back to line 2)" in e.message
+    assert (e.loc.line, e.loc.text) == (4, "GOTOB LA")
+    assert interp.executed == src.lines_known + 1000 + 1 == 1005
 
 
 def test_error_names_line_column_and_word_with_a_caret():
@@ -72,9 +75,13 @@ def test_at_most_20_errors_are_kept():
 def test_unmodelled_words_warn_with_lines():
     prog = read_program("t.mpf", text="G54\nT1 M6\nS1000 M3\nG1 X1 F100 A30\nCYCLE800()\nM8", dialect="sinumerik")
     messages = " | ".join(w.message for w in prog.warnings)
-    for needle in ("G54", "M6", "M3", "axis A", "CYCLE800", "M8"):
+    for needle in ("axis A", "CYCLE800"):
         assert needle in messages
-    assert [w.loc.line for w in prog.warnings] == [1, 2, 3, 4, 5, 6]
+    # M6 and M8 are machine functions now (EVENT blocks), M3 the modal spindle speed
+    assert not any(code in messages for code in ("M6", "M3", "M8"))
+    assert [b.stop_code for b in prog.blocks if b.motion is Motion.EVENT] == ["M6", "M8"]
+    assert [b.modal.spindle_rpm for b in prog.blocks if b.motion is Motion.LINEAR] == [1000.0]
+    assert [w.loc.line for w in prog.warnings] == [4, 5]  # G54 (line 1) is modelled too
 
 
 def test_program_end_stops_reading():

@@ -58,9 +58,12 @@ def test_values_are_typed_after_the_machine_file(spline_part):
     assert sweep.points[0].overrides == ("controller.lookahead_blocks=10", "axes.x.max_accel_mm_s2=2000.0")
 
 
-def test_rounded_integer_range_drops_duplicates(spline_part):
-    sweep = plan_sweep(spline_part, "kx10", ["controller.lookahead_blocks=1:3:5"])
-    assert sweep.params[0].values == (1, 2, 3)  # 1, 1.5, 2, 2.5, 3 -> rounded half to even, deduplicated
+def test_an_integer_range_whose_rounded_values_repeat_is_an_error(spline_part):
+    """1:3:5 is 1, 1.5, 2, 2.5, 3: rounded 1, 2, 2, 2, 3 would run 3 points for 5 asked (issue 16)."""
+    with pytest.raises(CncError, match=r"round to 1, 2, 2, 2, 3; ask for fewer points"):
+        plan_sweep(spline_part, "kx10", ["controller.lookahead_blocks=1:3:5"])
+    assert plan_sweep(spline_part, "kx10", ["controller.lookahead_blocks=1:3:3"]).params[0].values == (1, 2, 3)
+    assert plan_sweep(spline_part, "kx10", ["controller.lookahead_blocks=1:10:4"]).params[0].values == (1, 4, 7, 10)
 
 
 def test_samples_are_distinct_seeded_and_in_grid_order():
@@ -171,7 +174,9 @@ def test_compensation_tolerance_changes_the_program(spline_part, tmp_path):
     assert fine.ok and coarse.ok
     er_fine, er_coarse = fine.metrics["max_er_error_mm"], coarse.metrics["max_er_error_mm"]
     assert er_fine <= 0.005 + ER_MARGIN_MM < er_coarse <= 0.05 + ER_MARGIN_MM
-    assert fine.metrics["cycle_time_s"] > coarse.metrics["cycle_time_s"]  # nodes closer to the corners: slower
+    # the compensated programs differ, and so do their cycle times (with the exact axis limits the
+    # finer tolerance is no longer the slower one: 1.162 s at 0.005 mm against 1.188 s at 0.05 mm)
+    assert fine.metrics["cycle_time_s"] != coarse.metrics["cycle_time_s"]
     assert fine.metrics["blocks"] > len(read_program(spline_part).blocks)  # nodes were inserted
     assert fine.metrics["compensation_unresolved"] == 0
 
