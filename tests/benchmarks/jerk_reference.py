@@ -149,10 +149,10 @@ class ReferencePath:
     @classmethod
     def from_path(cls, path: Path, limits: ReferenceLimits) -> ReferencePath:
         """From a :class:`controller.path.Path`: rests at every non-tangent joint, exact stop,
-        G0/G1 change, dwell or stop event, and the ends."""
+        G0/G1 change, dwell, stop, machine-function or spindle-wait event, and the ends."""
         jt = path.joint_table
         stop_joint = (~jt.tangent_continuous) | jt.exact_stop | jt.motion_change | jt.has_event
-        events = [e.s_mm for e in path.events if e.kind in ("dwell", "stop", "exact_stop")]
+        events = [e.s_mm for e in path.events if e.kind in ("dwell", "stop", "exact_stop", "machine", "spindle")]
         rest = np.unique(np.concatenate([[0.0, path.length_mm], jt.s_mm[stop_joint], events]))
 
         def feed_at(s):

@@ -4,17 +4,25 @@ The reference is the yardstick of the optimality benchmark (issue 13), so it is 
 closed forms it does not use: the S-curve rest-to-rest time of a straight line
 (``controller.planner.scurve``, the textbook formula), and on a circle of radius R the speeds
 √(a·R) and (j·R²)^(1/3): at constant speed v an axis in the circle's plane sees at most v²/R of
-acceleration and v³/R² of jerk.  With exact per-axis limits the optimum need not run at constant
+acceleration and v³/R² of jerk.  On the circles it is also checked against toppra, an
+independent time-optimal solver with velocity and acceleration limits only (TOPP-RA): toppra's
+time is a lower bound of the jerk-limited one, equals the reference's own acceleration-only LP,
+and with the jerk limits far away the reference comes down to it.  With exact per-axis limits the optimum need not run at constant
 speed on a circle (the tests say what is exact).  Every case also passes its own 1 ms
 finite-difference check (≤ 1.005 of each limit), and its s(t) goes forward from rest to rest.
 """
 
 from __future__ import annotations
 
+import functools
+import logging
 import math
 
 import numpy as np
 import pytest
+import toppra
+import toppra.algorithm
+import toppra.constraint
 
 from controller.path import build_path
 from controller.planner.scurve import scurve_rest_to_rest_time_s
@@ -71,6 +79,58 @@ def circle(radius_mm: float, turns: int):
     return build_path(maker.blocks)
 
 
+@functools.cache
+def circle_reference(radius_mm: float, overrides: tuple[str, ...]):
+    """The reference on two turns of ``circle(radius_mm)`` (shared by the tests: each run is
+    seconds), with the machine it used."""
+    mach = machine(*overrides)
+    return reference(circle(radius_mm, 2), mach), mach
+
+
+#: The setting of the √(a·R) test: a = 1 m/s², jerk limits 1000 m/s³ (far away).
+ACCEL_ONLY = (*(f"axes.{ax}.max_accel_mm_s2=1000" for ax in "xyz"),
+              *(f"axes.{ax}.max_jerk_mm_s3=1000000" for ax in "xyz"), "controller.max_path_jerk_mm_s3=1000000")
+
+
+class _ToppraPath(toppra.interpolator.AbstractGeometricPath):
+    """The reference's r(s) for toppra, with the arc length s as a fourth coordinate (dr/ds = 1,
+    d²r/ds² = 0), so toppra's velocity bound on it is the feed cap."""
+
+    def __init__(self, ref_path):
+        self.ref_path = ref_path
+
+    def __call__(self, path_positions, order=0):
+        s = np.atleast_1d(np.asarray(path_positions, float))
+        geometry = self.ref_path.evaluate(s)[order]
+        arc = (s, np.ones_like(s), np.zeros_like(s))[order]
+        return np.column_stack([geometry, arc])
+
+    @property
+    def dof(self):
+        return 4
+
+    @property
+    def path_interval(self):
+        return np.array([0.0, self.ref_path.length_mm])
+
+
+def toppra_time_s(ref_path, mach, feed_mm_s: float, ds_mm: float = 0.01) -> float:
+    """Rest-to-rest time of toppra's acceleration-only optimum on a grid of ``ds_mm`` (per-axis
+    velocity and acceleration limits, the feed as the bound on ṡ), s = Σ 2·h/(ṡ_k + ṡ_k+1)."""
+    logging.getLogger("toppra").setLevel(logging.WARNING)
+    v = np.array([ax.max_velocity_mm_s for ax in mach.axes] + [feed_mm_s])
+    a = np.array([ax.max_accel_mm_s2 for ax in mach.axes] + [1e12])  # ṡ has no acceleration limit
+    grid = np.linspace(0.0, ref_path.length_mm, int(math.ceil(ref_path.length_mm / ds_mm)) + 1)
+    solver = toppra.algorithm.TOPPRA(
+        [toppra.constraint.JointVelocityConstraint(np.column_stack([-v, v])),
+         toppra.constraint.JointAccelerationConstraint(
+             np.column_stack([-a, a]), discretization_scheme=toppra.constraint.DiscretizationType.Interpolation)],
+        _ToppraPath(ref_path), gridpoints=grid)
+    solver.compute_parameterization(0.0, 0.0)
+    sd = solver.problem_data.sd_vec
+    return float(np.sum(2.0 * np.diff(grid) / (sd[:-1] + sd[1:])))
+
+
 def middle_turn(result, radius_mm: float, first: float, last: float):
     turn = 2.0 * math.pi * radius_mm
     keep = (result.s_mm >= first * turn) & (result.s_mm <= last * turn)
@@ -82,9 +142,7 @@ def test_circle_acceleration_bound_touches_sqrt_a_r():
     axis) that axis carries the whole v²/R whatever s̈ is, so the exact per-axis optimum passes
     those points at √(a·R) and may run faster in between (at 45° each axis sees v²/(√2·R))."""
     radius, a = 1.0, 1000.0
-    mach = machine(*(f"axes.{ax}.max_accel_mm_s2={a}" for ax in "xyz"),
-                   *(f"axes.{ax}.max_jerk_mm_s3=1000000" for ax in "xyz"), "controller.max_path_jerk_mm_s3=1000000")
-    result = reference(circle(radius, 2), mach)
+    result, _ = circle_reference(radius, ACCEL_ONLY)
     cap = math.sqrt(a * radius)
     v, _ = middle_turn(result, radius, 0.75, 1.25)
     assert v.min() == pytest.approx(cap, rel=0.005)
@@ -99,8 +157,7 @@ def test_circle_jerk_bound_is_not_slower_than_the_constant_speed_cap():
     s⃛ − v³/R², so |s⃛| ≤ J bounds v³ ≤ (j + J)·R² there.  (The exact per-axis optimum does weave:
     measured 59.9-61 mm/s, the speed rising where the axes share the centripetal jerk.)"""
     radius = 2.0
-    mach = machine()
-    result = reference(circle(radius, 2), mach)
+    result, mach = circle_reference(radius, ())
     j = min(ax.max_jerk_mm_s3 for ax in mach.axes)
     big_j = mach.controller.max_path_jerk_mm_s3
     cap = (j * radius ** 2) ** (1.0 / 3.0)
@@ -110,3 +167,19 @@ def test_circle_jerk_bound_is_not_slower_than_the_constant_speed_cap():
     assert v.min() >= cap * 0.995
     assert v.max() <= ((j + big_j) * radius ** 2) ** (1.0 / 3.0) * 1.005
     assert_own_limits(result)
+
+
+@pytest.mark.parametrize("radius_mm, overrides, jerk_far", [(2.0, (), False), (1.0, ACCEL_ONLY, True)])
+def test_circle_against_toppra(radius_mm, overrides, jerk_far):
+    """toppra (acceleration only, an independent solver) on the same r(s): its time equals the
+    reference's acceleration-only LP (0.1 %: two discretisations of one problem), is a lower bound
+    of the jerk-limited time, and with the jerk limits far away (a/j = 1 ms) the reference's
+    time comes down to it (0.5 %)."""
+    result, mach = circle_reference(radius_mm, overrides)
+    bound = toppra_time_s(result.path, mach, FEED)
+    assert result.steps[0].time_s == pytest.approx(bound, rel=0.001)
+    assert bound <= result.time_s * 1.0005
+    if jerk_far:
+        assert result.time_s == pytest.approx(bound, rel=0.005)
+    else:
+        assert result.time_s > bound * 1.01  # the jerk limits cost time here
