@@ -19,19 +19,22 @@ For each smooth curvy path (``tests/support/optimality_paths.py``, and the paper
   generated paths are one element each;
 * the LP sizes and solve times (a second table).
 
-Both tables are printed as Markdown rows.  ``--json FILE`` also writes every number.
+Both tables are printed as Markdown rows; ``--markdown FILE`` writes them, ``--json FILE``
+every number.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import tempfile
 import time
 from pathlib import Path as FilePath
 
 import numpy as np
 
+from controller.io import atomic_write_text
 from controller.nc import read_program
 from controller.path import PathSettings, build_path
 from controller.simulate import simulate
@@ -119,7 +122,7 @@ def run_case(name: str, program: FilePath, grid_mm: float, with_vcnc: bool, verb
 
 def quality_row(r: dict) -> str:
     c = r["reference_check"]
-    ref = (f"{c['velocity']:.3f} {c['acceleration']:.3f} {c['jerk']:.4f} {c['path_jerk']:.4f}"
+    ref = (f"{c['velocity']:.3f} {c['acceleration']:.3f} {c['jerk']:.4f} {c['path_jerk']:.4f} {c['feed']:.4f}"
            + ("" if r["reference_converged"] else " (not converged)"))
     if "vcnc_time_s" in r:
         v = r["vcnc_ratios"]
@@ -150,6 +153,7 @@ def main() -> None:
     parser.add_argument("--skip-vcnc", action="store_true", help="the reference only")
     parser.add_argument("--verbose", action="store_true", help="print every LP step")
     parser.add_argument("--json", type=FilePath, help="write every number to this file")
+    parser.add_argument("--markdown", type=FilePath, help="write the two tables to this file")
     args = parser.parse_args()
     chosen = args.only or names
     print(f"machine: {machine_text()}; kx10 with {' '.join(OVERRIDES)}")
@@ -160,20 +164,28 @@ def main() -> None:
         for name in chosen:
             results.append(run_case(name, files[name], args.grid, not args.skip_vcnc, args.verbose))
             print(quality_row(results[-1]), flush=True)
+    tables = markdown(results)
     print()
-    print("| path | mm | v, a only s | reference s | ref v a j pj (1 ms) | vcnc SOFT s | vcnc/ref | "
-          "vcnc v a j (1 ms) | j joints out |")
-    print("| --- | ---: | ---: | ---: | --- | ---: | ---: | --- | ---: |")
-    for r in results:
-        print(quality_row(r))
-    print()
-    print("| path | rests | LP nodes first → last | rows (last) | nonzeros (last) | jerk LP steps | "
-          "first LP s | mean jerk LP s | max LP s | reference wall s |")
-    print("| --- | ---: | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: |")
-    for r in results:
-        print(lp_row(r))
+    print(tables)
+    if args.markdown:
+        header = f"machine: {machine_text()}; load average at the end: {os.getloadavg()[0]:.1f}\n\n"
+        atomic_write_text(args.markdown, header + tables)
     if args.json:
-        args.json.write_text(json.dumps(results, indent=1, default=float))
+        atomic_write_text(args.json, json.dumps(results, indent=1, default=float))
+
+
+def markdown(results: list[dict]) -> str:
+    """The two Markdown tables (quality, LP sizes and times) of ``results``."""
+    lines = ["| path | mm | v, a only s | reference s | ref v a j pj feed (1 ms) | vcnc SOFT s | vcnc/ref | "
+             "vcnc v a j (1 ms) | j joints out |",
+             "| --- | ---: | ---: | ---: | --- | ---: | ---: | --- | ---: |",
+             *(quality_row(r) for r in results),
+             "",
+             "| path | rests | LP nodes first → last | rows (last) | nonzeros (last) | jerk LP steps | "
+             "first LP s | mean jerk LP s | max LP s | reference wall s |",
+             "| --- | ---: | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: |",
+             *(lp_row(r) for r in results)]
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

@@ -67,8 +67,9 @@ acceleration on each interval, i.e. acceleration steps at the nodes; finite diff
   on b̂ (it would cost time at every stop), the exact Δt handles small b, and the only floor is
   a numerical guard (``B_GUARD_MM2_S2``, 1 µm/s) for the tangent's division;
 * then on a grid spaced 0.8·Δ·v for the coarse solution's speed v (:func:`grid_for_speed`);
-* after the steps on a grid converge, intervals that still take longer than the level's limit
-  are split and the steps repeated (``refinements``).
+* after the steps on that grid converge, intervals that still take longer than Δ are split and
+  the steps repeated (``refinements``).  The coarse grid is not refined: its solution only
+  seeds the fine grid (refining it cost the test piece five rounds of 10 s LPs for nothing).
 
 Self-check: :func:`self_check` samples s(t) every τ = 1 ms and differentiates r(s(t)) by
 backward differences (as the IPO limit checks do); ``ReferenceResult.check`` holds the largest
@@ -86,6 +87,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.interpolate import PchipInterpolator
 from scipy.optimize import linprog
 
 from controller.path import Path
@@ -477,11 +479,12 @@ def worst_ratio(g: _Grid, limits: ReferenceLimits, b: np.ndarray) -> tuple[float
 def feasible_scale(g: _Grid, limits: ReferenceLimits, b: np.ndarray) -> np.ndarray:
     """λ·b with the largest λ ≤ 1 that meets every exact row and bound (b on a new grid, e.g. the
     last solution interpolated after a refinement, need not)."""
+    b = np.where(g.rest, 0.0, b)  # rests are rests (an interpolant may leave rounding noise there)
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = min(1.0, float(np.nanmin(np.where(b > 0.0, g.ub / b, np.inf))))
     acc, jerk = worst_ratio(g, limits, b)
     lam = min(lam, 1.0 / acc if acc > 0 else 1.0, jerk ** (-2.0 / 3.0) if jerk > 0 else 1.0)
-    return np.where(g.rest, 0.0, b) * lam * (1.0 - 1e-9)
+    return b * lam * (1.0 - 1e-9)
 
 
 @dataclass(frozen=True)
@@ -642,6 +645,18 @@ def _refine(s: np.ndarray, b: np.ndarray, max_interval_s: float) -> np.ndarray |
     return np.unique(np.concatenate(pieces))
 
 
+def carry_over(s_old_mm: np.ndarray, b_old: np.ndarray, s_new_mm: np.ndarray) -> np.ndarray:
+    """b (mm²/s²) of a solution on the nodes ``s_old_mm`` carried to the nodes ``s_new_mm`` by a
+    monotone cubic (PCHIP) through the old nodes, clipped at 0.
+
+    Linear interpolation would keep the old path acceleration b'/2, constant on each old interval
+    with a step at each old node; the new jerk rows see that step over the new, shorter Δt (a
+    fourth of it from the coarse to the fine grid), and :func:`feasible_scale` then has to slow
+    the whole path down (measured on the test piece: 14.61 s → 28.67 s, three 50 s LPs to win it
+    back).  The cubic's b' is continuous, so the step is spread over the old interval."""
+    return np.maximum(PchipInterpolator(s_old_mm, b_old)(s_new_mm), 0.0)
+
+
 def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: float = 0.05, *,
               overrides=(), feed_mm_s: float | None = None, period_s: float = 0.001,
               max_interval_s: float | None = None, rtol: float = 1e-4, max_iterations: int = 40,
@@ -728,7 +743,7 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
             s = initial_grid(rp, grid_mm, limits.smallest_jerk_mm_s3, level)
         else:  # spaced for the last solution's speed
             s = grid_for_speed(rp, g.s, np.sqrt(b_hat), grid_mm, limits.smallest_jerk_mm_s3, level)
-            b_hat = np.interp(s, g.s, b_hat)
+            b_hat = carry_over(g.s, b_hat, s)
             say(f"grid for intervals <= {level * 1e3:.3g} ms: {s.size} nodes")
         g = _Grid.build(rp, s, limits, period_s)
         if b_hat is not None:
@@ -746,12 +761,12 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
             steps.append(step)
             say(f"first jerk LP: {step.time_s:.4f} s ({step.rows} rows, {step.solve_s:.2f} s)")
         b_hat, converged = iterate(g, b_hat)
-        while refinements < max_refinements:  # the solution moved: split what got too slow
+        while level == levels[-1] and refinements < max_refinements:  # the solution moved: split what got too slow
             finer = _refine(g.s, b_hat, level)
             if finer is None:
                 break
             refinements += 1
-            b_hat = np.interp(finer, g.s, b_hat)
+            b_hat = carry_over(g.s, b_hat, finer)
             g = _Grid.build(rp, finer, limits, period_s)
             b_hat = feasible_scale(g, limits, b_hat)
             say(f"refinement {refinements} (intervals <= {level * 1e3:.3g} ms): {finer.size} nodes")
