@@ -15,6 +15,10 @@ the path is one smooth curve from rest to rest, with no lead-in line and no knee
 
 The feed is F4800 (80 mm/s, the paper's finishing feed) in SOFT G64.  :data:`PROGRAMS` maps a
 short name to the generator; :func:`write_programs` writes them as ``NAME.mpf``.
+
+:func:`testpiece_section` cuts the paper's test piece (``programs/testpiece_bspline.mpf``) after
+its first passes, keeping its lead-in, its lead-out line and its retract: a section of the real
+program for when the whole one makes the reference's LPs too large or too slow.
 """
 
 from __future__ import annotations
@@ -76,10 +80,41 @@ def lissajous_bspline(n_points: int = 800) -> str:
     return _program(f"{n_points}-point BSPLINE figure eight with a 13-per-turn wave", "BSPLINE SD=3", _from_zero(pts))
 
 
+TESTPIECE_BSPLINE = Path(__file__).resolve().parents[2] / "programs" / "testpiece_bspline.mpf"
+
+
+def testpiece_section(passes: int = 3, source: Path = TESTPIECE_BSPLINE) -> str:
+    """The test piece's text up to the end of its pass number ``passes`` (a pass: the spline
+    points of one Y), then its own lead-out (the G1 line after the spline, in X only) and the
+    rest of its tail; the spline is left at the last point of that pass."""
+    lines = source.read_text().splitlines()
+    words = [line.split() for line in lines]
+    start = next(i for i, w in enumerate(words) if w[1:2] == ["BSPLINE"]) + 1
+    end = next(i for i in range(start, len(lines)) if "G1" in words[i])
+    ys, cut = [], end
+    for i in range(start, end):
+        y = next(w for w in lines[i].split() if w.startswith("Y"))
+        if not ys or y != ys[-1]:
+            ys.append(y)
+        if len(ys) > 2 * passes - 1:  # a pass and the step to the next one alternate in Y
+            cut = i
+            break
+    tail = lines[end:]
+    def x_of(i):
+        return float(next(w for w in words[i] if w.startswith("X"))[1:])
+
+    pass_start = next(i for i in range(cut - 1, start, -1) if words[i - 1][2] != words[cut - 1][2])
+    direction = math.copysign(1.0, x_of(cut - 1) - x_of(pass_start))  # the lead-out runs on in X
+    lead_out = f"{words[end][0]} G1 X{x_of(cut - 1) + direction * abs(x_of(end) - x_of(end - 1)):.4f}"
+    return "\n".join([f"; section of {source.name}: its first {passes} passes", *lines[:cut], lead_out,
+                      *tail[1:]]) + "\n"
+
+
 PROGRAMS: dict[str, Callable[[], str]] = {
     "lobes_cspline": lobes_cspline,
     "sine_cspline": sine_cspline,
     "lissajous_bspline": lissajous_bspline,
+    "testpiece_section": testpiece_section,
 }
 
 
