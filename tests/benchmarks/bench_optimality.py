@@ -9,7 +9,9 @@ For each smooth curvy path (``tests/support/optimality_paths.py``, and the paper
 * the independent reference (``tests/benchmarks/jerk_reference.py``): its time, its own limit
   ratios on 1 ms samples (``ref v a j pj``: axis velocity, acceleration, jerk, path jerk), and
   the time of its first LP (velocity and acceleration rows only: the jerk-free bound);
-* vcnc's SOFT cycle time (``controller.simulate.simulate`` with the same overrides), the ratio
+* vcnc's SOFT motion time: its cycle time (``controller.simulate.simulate`` with the same
+  overrides) without the event holds that have no motion (``dwell_time_s``: the spindle's start
+  and stop on the test piece, 8 s of its cycle time since the machine cycle landed), the ratio
   vcnc / reference (acceptance: ≤ 1.05), and vcnc's largest per-axis ratio to v, a and j over
   every 1 ms set-point (backward differences of ``result.trajectory.pos_mm``, the machine at rest
   before t = 0 and after the end; acceptance: ≤ 1.005).  ``j joints out``: the same jerk ratio
@@ -114,7 +116,10 @@ def run_case(name: str, program: FilePath, grid_mm: float, with_vcnc: bool, verb
         knees = int(np.count_nonzero(~np.asarray(jt.tangent_continuous)))
         ratios = setpoint_ratios(traj.pos_mm, traj.cycle_s, limits, joint_cycles(traj.s_mm, np.asarray(jt.s_mm)))
         cycle = float(result.metrics["cycle_time_s"])
-        out.update(vcnc_time_s=cycle, ratio=cycle / ref.time_s, vcnc_ratios=ratios, vcnc_wall_s=vcnc_wall,
+        holds = float(result.metrics["dwell_time_s"])  # spindle start/stop, M functions, dwells: no motion
+        motion = cycle - holds
+        out.update(vcnc_cycle_time_s=cycle, vcnc_hold_time_s=holds, vcnc_time_s=motion, ratio=motion / ref.time_s,
+                   vcnc_ratios=ratios, vcnc_wall_s=vcnc_wall,
                    vcnc_limit_violations=result.metrics.get("limit_violations"), knees=knees,
                    joints=int(jt.s_mm.size))
     return out
@@ -126,7 +131,7 @@ def quality_row(r: dict) -> str:
            + ("" if r["reference_converged"] else " (not converged)"))
     if "vcnc_time_s" in r:
         v = r["vcnc_ratios"]
-        vc = (f"| {r['vcnc_time_s']:.4f} | **{r['ratio']:.3f}** | {v['velocity']:.3f} {v['acceleration']:.3f} "
+        vc = (f"| {r['vcnc_time_s']:.4f} (+ {r['vcnc_hold_time_s']:.1f}) | **{r['ratio']:.3f}** | {v['velocity']:.3f} {v['acceleration']:.3f} "
               f"{v['jerk']:.3f} | {v['jerk_without_joints']:.3f} |")
     else:
         vc = "| – | – | – | – |"
@@ -176,7 +181,7 @@ def main() -> None:
 
 def markdown(results: list[dict]) -> str:
     """The two Markdown tables (quality, LP sizes and times) of ``results``."""
-    lines = ["| path | mm | v, a only s | reference s | ref v a j pj feed (1 ms) | vcnc SOFT s | vcnc/ref | "
+    lines = ["| path | mm | v, a only s | reference s | ref v a j pj feed (1 ms) | vcnc SOFT motion s (+ holds) | vcnc/ref | "
              "vcnc v a j (1 ms) | j joints out |",
              "| --- | ---: | ---: | ---: | --- | ---: | ---: | --- | ---: |",
              *(quality_row(r) for r in results),

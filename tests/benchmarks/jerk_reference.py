@@ -66,16 +66,17 @@ acceleration on each interval, i.e. acceleration steps at the nodes; finite diff
   ~18 ms with its acceleration switched on as one step).  That is how b → 0 is handled: no floor
   on b̂ (it would cost time at every stop), the exact Δt handles small b, and the only floor is
   a numerical guard (``B_GUARD_MM2_S2``, 1 µm/s) for the tangent's division;
-* then on a grid spaced 0.8·Δ·v for the coarse solution's speed v (:func:`grid_for_speed`);
+* then on a grid spaced 0.8·Δ·v for the coarse solution's speed v (:func:`grid_for_speed`),
+  the intervals next to rests split further (see the self-check below);
 * after the steps on that grid converge, intervals that still take longer than Δ are split and
   the steps repeated (``refinements``).  The coarse grid is not refined: its solution only
   seeds the fine grid (refining it cost the test piece five rounds of 10 s LPs for nothing).
 
 Self-check: :func:`self_check` samples s(t) every τ = 1 ms and differentiates r(s(t)) by
 backward differences (as the IPO limit checks do); ``ReferenceResult.check`` holds the largest
-ratio to each limit (1.0 = at the limit).  Around stops inside a path (knees) the path jerk
-reaches ~1.007 (the two constant-acceleration intervals meeting at the stop, both within one
-difference window); elsewhere ≤ 1.001 on the benchmark paths.
+ratio to each limit (1.0 = at the limit).  At a stop inside a path (a knee) the path
+acceleration steps from −u_in to +u_out, so the fine grid splits each interval next to a rest
+into :data:`REST_SPLIT` parts (without: 1.006–1.008 of the path jerk at knees).
 """
 
 from __future__ import annotations
@@ -235,7 +236,27 @@ def grid_for_speed(rp: ReferencePath, s_mm: np.ndarray, v_mm_s: np.ndarray, grid
         n = max(1, int(math.ceil(cb - ca - 1e-9)))
         nodes.append(np.interp(np.linspace(ca, cb, n + 1)[1:], count, s_mm))
     s = np.unique(np.concatenate(nodes))
-    return s[np.concatenate([[True], np.diff(s) > 1e-12])]
+    s = s[np.concatenate([[True], np.diff(s) > 1e-12])]
+    return _split_at_rests(s, rest, REST_SPLIT)
+
+
+#: Parts of each interval touching a rest on the fine grid (derived from the check: there the
+#: path acceleration steps from −u_in to +u_out at the stop, the whole acceleration at once, not a
+#: difference of neighbours as elsewhere; measured on a 90° knee at the issue's limits: one part
+#: 1.0058 of the path jerk on 1 ms samples, four parts 1.000x).
+REST_SPLIT = 4
+
+
+def _split_at_rests(s_mm: np.ndarray, rest_s_mm: np.ndarray, parts: int) -> np.ndarray:
+    """Split each interval next to a rest into ``parts`` of equal time under a constant path
+    acceleration from the rest (distances (k/parts)² of the interval from the rest)."""
+    idx = np.searchsorted(s_mm, rest_s_mm)
+    idx = idx[(idx < s_mm.size) & (np.abs(s_mm[np.minimum(idx, s_mm.size - 1)] - rest_s_mm) < 1e-9)]
+    frac = (np.arange(1, parts) / parts) ** 2
+    extra = [s_mm[idx[idx > 0]][:, None] - (s_mm[idx[idx > 0]] - s_mm[idx[idx > 0] - 1])[:, None] * frac,
+             s_mm[idx[idx < s_mm.size - 1]][:, None]
+             + (s_mm[idx[idx < s_mm.size - 1] + 1] - s_mm[idx[idx < s_mm.size - 1]])[:, None] * frac]
+    return np.unique(np.concatenate([s_mm, *(e.ravel() for e in extra)]))
 
 
 @dataclass(frozen=True)
