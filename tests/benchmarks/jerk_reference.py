@@ -666,16 +666,29 @@ def _refine(s: np.ndarray, b: np.ndarray, max_interval_s: float) -> np.ndarray |
     return np.unique(np.concatenate(pieces))
 
 
-def carry_over(s_old_mm: np.ndarray, b_old: np.ndarray, s_new_mm: np.ndarray) -> np.ndarray:
+def carry_over(s_old_mm: np.ndarray, b_old: np.ndarray, s_new_mm: np.ndarray,
+               rest_s_mm: np.ndarray = np.zeros(0)) -> np.ndarray:
     """b (mm²/s²) of a solution on the nodes ``s_old_mm`` carried to the nodes ``s_new_mm`` by a
-    monotone cubic (PCHIP) through the old nodes, clipped at 0.
+    monotone cubic (PCHIP) through the old nodes, clipped at 0; inside an old interval next to a
+    rest (``rest_s_mm``) as the jerk-limited start b = b_far·(d/h)^(4/3) (s ∝ t³, v ∝ t²; d the
+    distance from the rest, h the interval, b_far the old value at its other end): the old
+    constant acceleration from the rest would break the new, shorter rest rows (those intervals
+    are split by :data:`REST_SPLIT`) and :func:`feasible_scale` would slow the whole path down
+    (measured on the test piece: 14.61 s → 24.8 s).
 
     Linear interpolation would keep the old path acceleration b'/2, constant on each old interval
     with a step at each old node; the new jerk rows see that step over the new, shorter Δt (a
     fourth of it from the coarse to the fine grid), and :func:`feasible_scale` then has to slow
     the whole path down (measured on the test piece: 14.61 s → 28.67 s, three 50 s LPs to win it
     back).  The cubic's b' is continuous, so the step is spread over the old interval."""
-    return np.maximum(PchipInterpolator(s_old_mm, b_old)(s_new_mm), 0.0)
+    b = np.maximum(PchipInterpolator(s_old_mm, b_old)(s_new_mm), 0.0)
+    k = np.clip(np.searchsorted(s_old_mm, s_new_mm, side="right") - 1, 0, s_old_mm.size - 2)
+    rest = np.isin(np.round(s_old_mm, 9), np.round(rest_s_mm, 9))
+    h = s_old_mm[k + 1] - s_old_mm[k]
+    for rest_at, far, d in ((rest[k], k + 1, s_new_mm - s_old_mm[k]), (rest[k + 1], k, s_old_mm[k + 1] - s_new_mm)):
+        inside = rest_at & (d > 0.0) & (d < h)
+        b[inside] = b_old[far[inside]] * (d[inside] / h[inside]) ** (4.0 / 3.0)
+    return b
 
 
 def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: float = 0.05, *,
@@ -764,7 +777,7 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
             s = initial_grid(rp, grid_mm, limits.smallest_jerk_mm_s3, level)
         else:  # spaced for the last solution's speed
             s = grid_for_speed(rp, g.s, np.sqrt(b_hat), grid_mm, limits.smallest_jerk_mm_s3, level)
-            b_hat = carry_over(g.s, b_hat, s)
+            b_hat = carry_over(g.s, b_hat, s, rp.rest_s_mm)
             say(f"grid for intervals <= {level * 1e3:.3g} ms: {s.size} nodes")
         g = _Grid.build(rp, s, limits, period_s)
         if b_hat is not None:
@@ -787,7 +800,7 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
             if finer is None:
                 break
             refinements += 1
-            b_hat = carry_over(g.s, b_hat, finer)
+            b_hat = carry_over(g.s, b_hat, finer, rp.rest_s_mm)
             g = _Grid.build(rp, finer, limits, period_s)
             b_hat = feasible_scale(g, limits, b_hat)
             say(f"refinement {refinements} (intervals <= {level * 1e3:.3g} ms): {finer.size} nodes")
