@@ -25,7 +25,7 @@ Both tables are printed as Markdown rows; ``--markdown FILE`` writes them, ``--j
 every number.
 
 Measured (main at eb6944f: the exact-limits planner and the machine cycle; reference at s2b
-03dff21+; 2 cores shared, load average 9–12, so the times in the second table are 2–4× a quiet
+f91dcec; 2 cores shared, load average 6–12, so the times in the second table are 2–4× a quiet
 machine's; ``testpiece_section`` is the test piece's first 3 of 11 passes,
 :func:`tests.support.optimality_paths.testpiece_section`; ``testpiece_bspline`` the whole one)::
 
@@ -35,7 +35,7 @@ machine's; ``testpiece_section`` is the test piece's first 3 of 11 passes,
     | lobes_cspline | 352.4 | 4.4307 | 4.5038 | 0.160 0.623 1.0008 1.0000 1.0000 | 4.7590 (+ 0.0) | **1.057** | 0.160 0.396 0.991 | 0.991 |
     | lissajous_bspline | 234.0 | 2.9464 | 3.0055 | 0.160 0.626 1.0003 1.0000 1.0000 | 3.0680 (+ 0.0) | **1.021** | 0.160 0.491 0.932 | 0.932 |
     | testpiece_section | 310.1 | 4.0174 | 4.6810 | 0.303 0.891 1.0005 1.0013 1.0000 | 5.0210 (+ 8.0) | **1.073** | 0.303 0.892 8.631 | 1.000 |
-    | testpiece_bspline | 995.9 | 12.8824 | 14.6445 | 0.303 0.892 1.0037 1.0077 1.0000 | 16.2100 (+ 8.0) | **1.107** | 0.303 0.892 9.179 | 1.056 |
+    | testpiece_bspline | 995.9 | 12.8824 | 14.6457 | 0.303 0.891 1.0009 1.0014 1.0000 | 16.2100 (+ 8.0) | **1.107** | 0.303 0.892 9.179 | 1.056 |
 
     | path | rests | LP nodes first → last | rows (last) | nonzeros (last) | jerk LP steps | first LP s | mean jerk LP s | max LP s | reference wall s |
     | --- | ---: | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: |
@@ -43,12 +43,13 @@ machine's; ``testpiece_section`` is the test piece's first 3 of 11 passes,
     | lobes_cspline | 2 | 7108 → 22590 | 316254 | 813196 | 8 (0 refinements) | 0.86 | 12.82 | 33.72 | 104.5 |
     | lissajous_bspline | 2 | 4741 → 15103 | 211436 | 543664 | 9 (0 refinements) | 0.72 | 5.27 | 15.61 | 49.1 |
     | testpiece_section | 7 | 6565 → 23827 | 333612 | 857688 | 17 (0 refinements) | 1.04 | 27.62 | 59.79 | 473.3 |
-    | testpiece_bspline | 7 | 20281 → 73502 | 1029062 | 2645988 | 19 (0 refinements) | 0.81 | 46.81 | 149.08 | 893.1 |
+    | testpiece_bspline | 7 | 20281 → 73538 | 1029566 | 2647284 | 21 (0 refinements) | 3.51 | 82.32 | 288.66 | 1739.5 |
 
-The whole test piece's row is from 1cf4a62 (before the intervals next to rests were split: its
-path jerk 1.0077 is that artefact, as on the section before the split, 1.0075; the split costs
-the section +0.03 % time).  vcnc's jerk at joints is the knee rule (MD32310: the lead-in line
-→ spline knee); "j joints out" > 1.005 on the whole piece is vcnc's, away from any joint.
+Before the intervals next to rests were split (1cf4a62) the test piece's path jerk was 1.0077
+(section 1.0075) at its knees, the time 14.6445 s (−0.008 %).  The reference stops when an LP
+step gains less than 1e-4·T, so its times are upper bounds of the grid optimum to about that.
+vcnc's jerk at joints is the knee rule (MD32310: the lead-in line → spline knee); "j joints out"
+> 1.005 on the whole piece is vcnc's own excess, away from any joint.
 """
 
 from __future__ import annotations
