@@ -24,26 +24,35 @@ For each axis i (T, K = dr/ds, d²r/ds² at the interval midpoints m_k):
 where Δt_k = h_k−1/(√b_k + √b_m,k−1) + h_k/(√b_k + √b_m,k) is the exact time between the two
 midpoints (b_m the midpoint values).  The jerk rows are the difference form of
 |T_i·b''/2 + 1.5·K_i·b' + Q_i·b|·√b ≤ j_i (the derivative of A along s is that expression);
-the difference form also sees a curvature jump between two nodes (the continuous form with Q
-would miss it).  Chord-error and look-ahead rules are controller rules, not machine limits: they
-are not part of the reference.
+the difference form also sees a curvature jump (the continuous form with Q would miss it).
 
-Solution: sequential linear programs (convex-concave procedure)
------------------------------------------------------------------
-Δt_k is a convex function of (b_k−1, b_k, b_k+1) (a sum of h/(√x + √y)).  Each LP replaces the
-rhs j·Δt_k(b) by its tangent at the last iterate b̂, which lies *below* it everywhere, so every
-LP solution meets the exact (non-linearised) jerk rows, and b̂ is feasible for the next LP: no
-damping is needed (the issue's rhs j/√b̂ is exact only at b = b̂ and needs damping).
+Curvature jumps.  At a tangent joint where the curvature jumps (line → spline with BTAN) the
+axis accelerations step: infinite jerk in the continuum, so exact rows would drive v → 0 there
+as the grid is refined.  The quantity the issue judges is the 1 ms finite difference, which
+sees a step δ as a jerk of at most 0.75·δ/τ; so around a jump the axis rows become
+|A_q − A_p| ≤ j·max(Δt_pq, τ) for every pair of midpoints p < jump ≤ q up to 3τ apart
+(τ = ``period_s``); the path acceleration keeps its ordinary row.  Chord-error and look-ahead
+rules are controller rules, not machine limits: they are not part of the reference.
+
+Solution: sequential linear programs (convex-concave procedure, trust region)
+-------------------------------------------------------------------------------
+Δt is a convex function of b (a sum of h/(√x + √y)).  Each LP replaces the rhs j·Δt(b) by its
+tangent at the last iterate b̂, which lies *below* it everywhere, so every LP solution meets the
+exact (non-linearised) rows; the issue's rhs j/√b̂ is exact only at b = b̂ and needs damping.
 
 Objective.  The first LP (velocity and acceleration rows only) maximises ∫v² ds = Σ h̄_k·b_k,
-the classical TOPP objective, whose optimum is also time-optimal without jerk rows.  With jerk
-rows Σ h̄·b is a poor proxy: the jerk allowance grows like 1/√b, and the LP parks nodes of small
-weight (the graded ones near rests) at almost zero speed to buy jerk for their neighbours
-(measured: a 34× path-jerk excess on 1 ms samples).  So every later LP minimises the cycle time
-linearised at b̂ (weights −∂T/∂b_k), and a line search on the segment b̂ → b_LP (all of it
-feasible; T is convex in b) takes its best point: T never increases on a grid.  scipy
-``linprog`` (HiGHS) solves each LP, rows scaled to their limit; the steps on one grid stop when
-T changes by less than ``rtol``.
+the classical TOPP objective, optimal without jerk rows (its time is reported as the jerk-free
+bound).  With jerk rows Σ h̄·b is a poor proxy: the jerk allowance grows as b falls, and the LP
+parks nodes of small weight at almost zero speed to buy jerk for their neighbours (measured: a
+34× path-jerk excess on 1 ms samples, and HiGHS failing on the 1/b̂ coefficients).  So the later
+LPs minimise the cycle time T linearised at b̂ (weights −∂T/∂b_k), each speed kept within a
+factor (1 + δ) of b̂'s: a step that lowers T is taken (δ doubles when the linear model predicted
+the gain well, halves when not), one that does not is refused (δ halves); on a grid the steps
+stop when T gains less than ``rtol``.  (A plain line search instead of the trust region crept:
+100 steps on a section of the test piece.)  scipy ``linprog`` (HiGHS dual simplex) solves each
+LP, rows scaled to their limit.  After each grid change the interpolated solution is scaled by
+the largest λ ≤ 1 that meets every exact row (:func:`feasible_scale`), so every iterate is
+feasible.
 
 Grid, rests and the check period.  The trajectory the LP stands for has a constant path
 acceleration on each interval, i.e. acceleration steps at the nodes; finite differences over
@@ -51,20 +60,23 @@ acceleration on each interval, i.e. acceleration steps at the nodes; finite diff
 (measured on the sine path: intervals up to τ/2 give 1 ms path-jerk ratios up to 1.005, up to
 τ/4 1.0003, the time moves by 2e-6).  So, with Δ = ``max_interval_s`` (τ/4):
 
-* near each rest the nodes follow the jerk-limited start s = J·(n·4Δ)³/6 (J the smallest jerk
-  limit) until their spacing reaches the uniform one: a 0.05 mm interval from rest would take
-  ~18 ms with its acceleration switched on as one step.  This is how b → 0 is handled: no floor
-  on b̂ (it would cost time at every stop), the exact Δt handles small b, and the only floor
-  is a numerical guard (``B_GUARD_MM2_S2``, 1 µm/s) for the tangent's division;
-* elsewhere the grid is uniform between rests and element boundaries, at most ``grid_mm`` and
-  at most the distance 0.8·F·4Δ (F the feed cap);
-* the LP steps run first on such a grid for 4Δ, then on one for Δ (split further where the
-  coarse solution would take longer than Δ per interval); after the steps on a grid converge,
-  intervals that still take too long are split and the steps repeated (``refinements``).
+* the LP steps run first on a coarse grid: uniform between rests and element boundaries, at
+  most ``grid_mm`` and 0.8·F·4Δ (F the feed cap), graded near each rest along the jerk-limited
+  start s = J·(n·4Δ)³/6 (J the smallest jerk limit; a 0.05 mm interval from rest would take
+  ~18 ms with its acceleration switched on as one step).  That is how b → 0 is handled: no floor
+  on b̂ (it would cost time at every stop), the exact Δt handles small b, and the only floor is
+  a numerical guard (``B_GUARD_MM2_S2``, 1 µm/s) for the tangent's division;
+* then on a grid spaced 0.8·Δ·v for the coarse solution's speed v (:func:`grid_for_speed`),
+  the intervals next to rests split further (see the self-check below);
+* after the steps on that grid converge, intervals that still take longer than Δ are split and
+  the steps repeated (``refinements``).  The coarse grid is not refined: its solution only
+  seeds the fine grid (refining it cost the test piece five rounds of 10 s LPs for nothing).
 
 Self-check: :func:`self_check` samples s(t) every τ = 1 ms and differentiates r(s(t)) by
 backward differences (as the IPO limit checks do); ``ReferenceResult.check`` holds the largest
-ratio to each limit (1.0 = at the limit).
+ratio to each limit (1.0 = at the limit).  At a stop inside a path (a knee) the path
+acceleration steps from −u_in to +u_out, so the fine grid splits each interval next to a rest
+into :data:`REST_SPLIT` parts (without: 1.006–1.008 of the path jerk at knees).
 """
 
 from __future__ import annotations
@@ -76,6 +88,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.interpolate import PchipInterpolator
 from scipy.optimize import linprog
 
 from controller.path import Path
@@ -139,10 +152,10 @@ class ReferencePath:
     @classmethod
     def from_path(cls, path: Path, limits: ReferenceLimits) -> ReferencePath:
         """From a :class:`controller.path.Path`: rests at every non-tangent joint, exact stop,
-        G0/G1 change, dwell or stop event, and the ends."""
+        G0/G1 change, dwell, stop, machine-function or spindle-wait event, and the ends."""
         jt = path.joint_table
         stop_joint = (~jt.tangent_continuous) | jt.exact_stop | jt.motion_change | jt.has_event
-        events = [e.s_mm for e in path.events if e.kind in ("dwell", "stop", "exact_stop")]
+        events = [e.s_mm for e in path.events if e.kind in ("dwell", "stop", "exact_stop", "machine", "spindle")]
         rest = np.unique(np.concatenate([[0.0, path.length_mm], jt.s_mm[stop_joint], events]))
 
         def feed_at(s):
@@ -223,7 +236,27 @@ def grid_for_speed(rp: ReferencePath, s_mm: np.ndarray, v_mm_s: np.ndarray, grid
         n = max(1, int(math.ceil(cb - ca - 1e-9)))
         nodes.append(np.interp(np.linspace(ca, cb, n + 1)[1:], count, s_mm))
     s = np.unique(np.concatenate(nodes))
-    return s[np.concatenate([[True], np.diff(s) > 1e-12])]
+    s = s[np.concatenate([[True], np.diff(s) > 1e-12])]
+    return _split_at_rests(s, rest, REST_SPLIT)
+
+
+#: Parts of each interval touching a rest on the fine grid (derived from the check: there the
+#: path acceleration steps from −u_in to +u_out at the stop, the whole acceleration at once, not a
+#: difference of neighbours as elsewhere; measured on a 90° knee at the issue's limits: one part
+#: 1.0058 of the path jerk on 1 ms samples, four parts 1.000x).
+REST_SPLIT = 4
+
+
+def _split_at_rests(s_mm: np.ndarray, rest_s_mm: np.ndarray, parts: int) -> np.ndarray:
+    """Split each interval next to a rest into ``parts`` of equal time under a constant path
+    acceleration from the rest (distances (k/parts)² of the interval from the rest)."""
+    idx = np.searchsorted(s_mm, rest_s_mm)
+    idx = idx[(idx < s_mm.size) & (np.abs(s_mm[np.minimum(idx, s_mm.size - 1)] - rest_s_mm) < 1e-9)]
+    frac = (np.arange(1, parts) / parts) ** 2
+    extra = [s_mm[idx[idx > 0]][:, None] - (s_mm[idx[idx > 0]] - s_mm[idx[idx > 0] - 1])[:, None] * frac,
+             s_mm[idx[idx < s_mm.size - 1]][:, None]
+             + (s_mm[idx[idx < s_mm.size - 1] + 1] - s_mm[idx[idx < s_mm.size - 1]])[:, None] * frac]
+    return np.unique(np.concatenate([s_mm, *(e.ravel() for e in extra)]))
 
 
 @dataclass(frozen=True)
@@ -467,11 +500,12 @@ def worst_ratio(g: _Grid, limits: ReferenceLimits, b: np.ndarray) -> tuple[float
 def feasible_scale(g: _Grid, limits: ReferenceLimits, b: np.ndarray) -> np.ndarray:
     """λ·b with the largest λ ≤ 1 that meets every exact row and bound (b on a new grid, e.g. the
     last solution interpolated after a refinement, need not)."""
+    b = np.where(g.rest, 0.0, b)  # rests are rests (an interpolant may leave rounding noise there)
     with np.errstate(divide="ignore", invalid="ignore"):
         lam = min(1.0, float(np.nanmin(np.where(b > 0.0, g.ub / b, np.inf))))
     acc, jerk = worst_ratio(g, limits, b)
     lam = min(lam, 1.0 / acc if acc > 0 else 1.0, jerk ** (-2.0 / 3.0) if jerk > 0 else 1.0)
-    return np.where(g.rest, 0.0, b) * lam * (1.0 - 1e-9)
+    return b * lam * (1.0 - 1e-9)
 
 
 @dataclass(frozen=True)
@@ -527,21 +561,6 @@ def _solve(g: _Grid, a_rows, extra, weight: np.ndarray, method: str, lower=None,
         raise RuntimeError(f"reference LP failed: {res.message}")
     b = np.clip(res.x, 0.0, g.ub)
     return b, LpStep(matrix.shape[0], n, matrix.nnz, solve, cycle_time_s(g.s, b), n)
-
-
-def _line_search(s_mm: np.ndarray, b_old: np.ndarray, b_new: np.ndarray) -> np.ndarray:
-    """The point of the segment b_old → b_new with the least cycle time (T is convex in b; every
-    point of the segment satisfies the linearised rows, hence the exact ones)."""
-    if cycle_time_s(s_mm, b_new) <= cycle_time_s(s_mm, b_old):
-        return b_new
-    lo, hi = 0.0, 1.0
-    for _ in range(40):  # golden section on a convex function of one variable
-        m1, m2 = lo + 0.382 * (hi - lo), lo + 0.618 * (hi - lo)
-        if cycle_time_s(s_mm, b_old + m1 * (b_new - b_old)) <= cycle_time_s(s_mm, b_old + m2 * (b_new - b_old)):
-            hi = m2
-        else:
-            lo = m1
-    return b_old + 0.5 * (lo + hi) * (b_new - b_old)
 
 
 # --------------------------------------------------------------------------------------
@@ -647,10 +666,35 @@ def _refine(s: np.ndarray, b: np.ndarray, max_interval_s: float) -> np.ndarray |
     return np.unique(np.concatenate(pieces))
 
 
+def carry_over(s_old_mm: np.ndarray, b_old: np.ndarray, s_new_mm: np.ndarray,
+               rest_s_mm: np.ndarray = np.zeros(0)) -> np.ndarray:
+    """b (mm²/s²) of a solution on the nodes ``s_old_mm`` carried to the nodes ``s_new_mm`` by a
+    monotone cubic (PCHIP) through the old nodes, clipped at 0; inside an old interval next to a
+    rest (``rest_s_mm``) as the jerk-limited start b = b_far·(d/h)^(4/3) (s ∝ t³, v ∝ t²; d the
+    distance from the rest, h the interval, b_far the old value at its other end): the old
+    constant acceleration from the rest would break the new, shorter rest rows (those intervals
+    are split by :data:`REST_SPLIT`) and :func:`feasible_scale` would slow the whole path down
+    (measured on the test piece: 14.61 s → 24.8 s).
+
+    Linear interpolation would keep the old path acceleration b'/2, constant on each old interval
+    with a step at each old node; the new jerk rows see that step over the new, shorter Δt (a
+    fourth of it from the coarse to the fine grid), and :func:`feasible_scale` then has to slow
+    the whole path down (measured on the test piece: 14.61 s → 28.67 s, three 50 s LPs to win it
+    back).  The cubic's b' is continuous, so the step is spread over the old interval."""
+    b = np.maximum(PchipInterpolator(s_old_mm, b_old)(s_new_mm), 0.0)
+    k = np.clip(np.searchsorted(s_old_mm, s_new_mm, side="right") - 1, 0, s_old_mm.size - 2)
+    rest = np.isin(np.round(s_old_mm, 9), np.round(rest_s_mm, 9))
+    h = s_old_mm[k + 1] - s_old_mm[k]
+    for rest_at, far, d in ((rest[k], k + 1, s_new_mm - s_old_mm[k]), (rest[k + 1], k, s_old_mm[k + 1] - s_new_mm)):
+        inside = rest_at & (d > 0.0) & (d < h)
+        b[inside] = b_old[far[inside]] * (d[inside] / h[inside]) ** (4.0 / 3.0)
+    return b
+
+
 def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: float = 0.05, *,
               overrides=(), feed_mm_s: float | None = None, period_s: float = 0.001,
-              max_interval_s: float | None = None, rtol: float = 1e-4, max_iterations: int = 40, max_refinements: int = 12,
-              method: str = "highs", objective: str = "time", progress: Callable[[str], None] | None = None) -> ReferenceResult:
+              max_interval_s: float | None = None, rtol: float = 1e-4, max_iterations: int = 40,
+              max_refinements: int = 12, method: str = "highs", progress: Callable[[str], None] | None = None) -> ReferenceResult:
     """The jerk-limited time-optimal traversal of a path (see the module docstring).
 
     Parameters
@@ -666,8 +710,10 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
         sine path: intervals up to τ/2 give path-jerk ratios up to 1.005, τ/4 1.0003; the
         time moves by 2e-6).  The LP steps run first on a grid of intervals up to four times that
         (at most ``grid_mm`` long), then on this one.
-    rtol : relative change of the cycle time between two LP steps that ends a round
-    method : scipy ``linprog`` method ("highs", "highs-ds", "highs-ipm")
+    rtol : a trust-region step gaining less than rtol·T ends the steps on a grid
+    max_iterations : LP steps per grid at most; max_refinements : grid refinement rounds at most
+    method : scipy ``linprog`` method ("highs", "highs-ds", "highs-ipm"; measured on a 5255-node
+        LP: dual simplex 1.8 s, interior point 3.5 s CPU)
 
     Returns
     -------
@@ -713,7 +759,10 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
                 f"{g.s.size} nodes, {step.solve_s:.2f} s)")
             if gain > 0.0:
                 b_hat, t_hat = b_lp, t_lp
-                delta = min(2.0 * delta, 4.0) if gain > 0.75 * predicted else (0.5 * delta if gain < 0.25 * predicted else delta)
+                if gain > 0.75 * predicted:
+                    delta = min(2.0 * delta, 4.0)
+                elif gain < 0.25 * predicted:
+                    delta *= 0.5
                 if gain <= rtol * t_hat:
                     return b_hat, True
             else:
@@ -728,7 +777,7 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
             s = initial_grid(rp, grid_mm, limits.smallest_jerk_mm_s3, level)
         else:  # spaced for the last solution's speed
             s = grid_for_speed(rp, g.s, np.sqrt(b_hat), grid_mm, limits.smallest_jerk_mm_s3, level)
-            b_hat = np.interp(s, g.s, b_hat)
+            b_hat = carry_over(g.s, b_hat, s, rp.rest_s_mm)
             say(f"grid for intervals <= {level * 1e3:.3g} ms: {s.size} nodes")
         g = _Grid.build(rp, s, limits, period_s)
         if b_hat is not None:
@@ -746,12 +795,12 @@ def reference(path_or_curve, machine: MachineModel | str = "kx10", grid_mm: floa
             steps.append(step)
             say(f"first jerk LP: {step.time_s:.4f} s ({step.rows} rows, {step.solve_s:.2f} s)")
         b_hat, converged = iterate(g, b_hat)
-        while refinements < max_refinements:  # the solution moved: split what got too slow
+        while level == levels[-1] and refinements < max_refinements:  # the solution moved: split what got too slow
             finer = _refine(g.s, b_hat, level)
             if finer is None:
                 break
             refinements += 1
-            b_hat = np.interp(finer, g.s, b_hat)
+            b_hat = carry_over(g.s, b_hat, finer, rp.rest_s_mm)
             g = _Grid.build(rp, finer, limits, period_s)
             b_hat = feasible_scale(g, limits, b_hat)
             say(f"refinement {refinements} (intervals <= {level * 1e3:.3g} ms): {finer.size} nodes")
