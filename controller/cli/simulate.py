@@ -10,12 +10,14 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from controller.cli.console import EXIT_VIOLATIONS, OutputError, err_console, out_console, plain, writable_folder
+from controller.cli.console import (
+    EXIT_VIOLATIONS, OutputError, err_console, out_console, plain, writable_file, writable_folder,
+)
 from controller.cli.options import (
     DEFAULT_MACHINE, DialectOption, LoopLimitOption, MachineOption, OutOption, ProgramArgument,
     SetOption,
 )
-from controller.errors import CncError
+from controller.errors import CncError, printable
 from controller.io import atomic_write, atomic_write_text, write_figure
 
 TRACE_HEADER = "t_s,x_mm,y_mm,z_mm,feed_mm_s,line,x_act_mm,y_act_mm,z_act_mm"
@@ -66,6 +68,9 @@ def simulate_command(
     loop_limit: LoopLimitOption = None,
     optional_stop: Annotated[bool, typer.Option("--optional-stop", help="M1 stops (the machine's optional-stop "
                                                 "switch on; same as --set cycle.optional_stop=true)")] = False,
+    blocks: Annotated[Optional[Path], typer.Option(
+        "--blocks", metavar="FILE", help="write the time per NC line to FILE (CSV: line, start, duration, programmed, "
+                                         "mean and lowest feed in mm/min, binding limit)")] = None,
 ) -> None:
     """Simulate PROGRAM on a machine: cycle time, slowdown and why, following and contour error."""
     # imported when the command runs, not with the app: `vcnc --help` and the light commands
@@ -81,11 +86,19 @@ def simulate_command(
     start_mm = parse_start(start)
     if out is not None:
         writable_folder(out)
+    if blocks is not None:
+        writable_file(blocks, "the block table")
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
                   console=err_console, transient=True) as bar:
         task = bar.add_task("starting", total=None)
 
+        from controller.cli.blocks import BlockTimes, write_blocks
+
+        times = BlockTimes() if blocks is not None else None
+
         def run(on_chunk=None):
+            if times is not None:
+                on_chunk = times if on_chunk is None else _both(on_chunk, times)
             overrides = [*(set_ or ()), *(["cycle.optional_stop=true"] if optional_stop else [])]
             return simulate(program, machine, overrides=overrides, dialect=dialect, start_mm=start_mm,
                             reference=reference, progress=lambda stage: bar.update(task, description=stage),
@@ -102,6 +115,12 @@ def simulate_command(
         else:
             result = run()
     print_summary(result, out_console)
+    if blocks is not None:
+        try:
+            write_blocks(blocks, result, times)
+        except OSError as exc:
+            raise OutputError(f"{blocks}: cannot write the block table ({exc.strerror or exc})") from None
+        out_console.print(printable(f"time per NC line written to {blocks}"), markup=False)
     if out is not None:
         try:
             write_outputs(result, out, plot=plot)
@@ -110,6 +129,14 @@ def simulate_command(
         out_console.print(f"results written to {out}/", markup=False)
     if strict and strict_failures(result.metrics, allowed):
         raise typer.Exit(EXIT_VIOLATIONS)
+
+
+def _both(first, second):
+    """One ``on_chunk`` hook that calls ``first`` then ``second``."""
+    def each(rows, actual_mm) -> None:
+        first(rows, actual_mm)
+        second(rows, actual_mm)
+    return each
 
 
 def check_rules(names, valid) -> frozenset[str]:
