@@ -25,6 +25,7 @@ from controller.nearest import Curve
 from controller.analysis.error_profiles import ErrorProfile, Zone, ZoneComparison
 from controller.analysis.measure import RunArrays, RunMeasures
 from controller.analysis.slowdown import FeedHistogram
+from controller.units import per_s_to_per_min
 
 UM_PER_MM = 1000.0
 _PLANES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
@@ -204,7 +205,8 @@ def error_figure(profiles: Sequence[tuple], *, zones: Sequence[Zone] = (), toler
 def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndarray,
                 binding: np.ndarray | None = None, names: dict[int, str] | None = None, *,
                 title: str = "", n_bins: int = DEFAULT_BINS) -> Figure:
-    """Feed along the path coloured by the binding limit, with the programmed feed.
+    """Feed along the path coloured by the binding limit, with the programmed feed (drawn in
+    mm/min, the unit of F and of every vcnc figure and table).
 
     Parameters
     ----------
@@ -215,11 +217,11 @@ def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndar
         each piece between two kept samples takes the colour of the limit at its end sample.
     """
     s = np.asarray(s_mm, dtype=float)
-    feed = np.asarray(feed_mm_s, dtype=float)
+    feed = per_s_to_per_min(np.asarray(feed_mm_s, dtype=float))
     names = names or {}
     fig = new_figure(10.0, 4.5)
     ax = fig.add_subplot()
-    xs, ys = decimate_minmax(s, np.asarray(feed_prog_mm_s, dtype=float), n_bins)
+    xs, ys = decimate_minmax(s, per_s_to_per_min(np.asarray(feed_prog_mm_s, dtype=float)), n_bins)
     ax.plot(xs, ys, color="0.5", lw=0.8, ls="--", label="programmed feed")
     idx = minmax_indices(feed, n_bins)
     if binding is None or idx.size < 2:
@@ -238,7 +240,7 @@ def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndar
             ax.plot([], [], color=colour, lw=2.0, label=name)
         ax.autoscale_view()
     ax.set_xlabel("path position s (mm)")
-    ax.set_ylabel("feed (mm/s)")
+    ax.set_ylabel("feed (mm/min)")
     ax.set_ylim(bottom=0.0)
     ax.legend(loc="lower right", fontsize=8, ncol=3)
     ax.set_title(title or "Feed along the path (colour: binding limit)")

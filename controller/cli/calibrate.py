@@ -7,9 +7,8 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
-from controller.cli.console import OutputError, err_console, out_console
+from controller.cli.console import FoldTable, OutputError, err_console, out_console
 from controller.cli.options import DEFAULT_MACHINE, DialectOption, MachineOption, SetOption
 from controller.errors import CncError
 
@@ -102,7 +101,7 @@ def _g(value: float) -> str:
 
 def print_calibration(cal, console) -> None:
     """Fitted keys with their uncertainty and bounds, then each program before and after."""
-    t = Table(title=f"fitted on {len(cal.cases)} program(s), {cal.evaluations} evaluations ({cal.status})",
+    t = FoldTable(title=f"fitted on {len(cal.cases)} program(s), {cal.evaluations} evaluations ({cal.status})",
               header_style="bold")
     for col in ("key", "base", "fitted", "± 1σ", "bounds", ""):
         t.add_column(col, justify="left" if col in ("key", "") else "right", no_wrap=col == "key")
@@ -110,7 +109,7 @@ def print_calibration(cal, console) -> None:
         t.add_row(row["key"], _g(row["base"]), _g(row["fitted"]), _g(row["sigma"]),
                   f"{_g(row['lower'])}…{_g(row['upper'])}", "at bound" if row["at_bound"] else "")
     console.print(t)
-    r = Table(title=f"residual per program, s (robust scale {cal.f_scale_s:.3g} s)", header_style="bold")
+    r = FoldTable(title=f"residual per program, s (robust scale {cal.f_scale_s:.3g} s)", header_style="bold")
     for col in ("program", "runs", "groups", "measured", "before", "after", "error before", "error after",
                 "block RMS before", "after"):
         r.add_column(col, justify="left" if col == "program" else "right", no_wrap=col == "program")

@@ -12,9 +12,8 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from rich.table import Table
 
-from controller.cli.console import bold, err_console, out_console, plain
+from controller.cli.console import FoldTable, bold, err_console, out_console, plain
 from controller.cli.options import (
     DEFAULT_MACHINE, DialectOption, LoopLimitOption, MachineOption, ProgramArgument, SetOption,
 )
@@ -54,7 +53,7 @@ def check(
     con.print(bold(prog.file), f": {len(prog.blocks)} blocks from {prog.lines_read} lines read", sep="", markup=False)
     con.print(f"dialect: {prog.dialect.value} ({prog.dialect_reason})", markup=False)
     con.print(f"units as programmed: {', '.join(sorted(summary.units)) or '-'} (blocks are in mm)", markup=False)
-    table = Table(title="blocks by motion", show_header=True, header_style="bold")
+    table = FoldTable(title="blocks by motion", show_header=True, header_style="bold")
     table.add_column("motion")
     table.add_column("blocks", justify="right")
     for name, count in sorted(summary.blocks_by_motion.items(), key=lambda kv: -kv[1]):

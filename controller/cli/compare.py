@@ -9,11 +9,11 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.table import Table
 
 from controller import __version__
-from controller.cli.console import OutputError, err_console, out_console, plain, writable_folder
+from controller.cli.console import FoldTable, OutputError, err_console, out_console, plain, writable_folder
 from controller.cli.options import DEFAULT_MACHINE, MachineOption, SetOption
+from controller.errors import printable
 from controller.io import write_figure
 from machine_models import load_machine
 
@@ -59,7 +59,10 @@ def compare_command(
         bar.add_task(f"simulating {len(programs)} programs", total=None)
         cmp = compare([str(p) for p in programs], machine, overrides=set_ or (), reference=reference,
                       workers=workers)
-    out_console.print(terminal_table(cmp, machine))
+    table, legend = terminal_table(cmp, machine)
+    out_console.print(table)
+    for line in legend:
+        out_console.print(printable(line), markup=False)
     if out is None:
         return
     try:
@@ -109,18 +112,31 @@ def figure_file_names(figs: dict) -> list[str]:
     return names
 
 
-def terminal_table(cmp, machine: str) -> Table:
-    """Metric rows, one column per program (names shortened to the file stem where that keeps
-    them distinct)."""
+def terminal_table(cmp, machine: str, width: int | None = None) -> tuple[FoldTable, list[str]]:
+    """Metric rows, one column per program, and the legend of the column headers.
+
+    The headers are the programs' file stems where that keeps them distinct, else their paths.
+    When the table would be wider than ``width`` (default: the terminal's), the headers become
+    ``#1``, ``#2``, … and the legend (printed below the table, never cut) names each program in
+    full; metric names that still do not fit wrap (:class:`~controller.cli.console.FoldTable`).
+    """
     names = [Path(n).stem for n in cmp.names]
     if len(set(names)) != len(names):
         names = list(cmp.names)
-    t = Table(title=plain(f"comparison on {machine} (CAM reference: {cmp.reference})"), header_style="bold")
+    cells = [[_fmt(row.get(n)) for n in cmp.names] for row in cmp.rows]
+    metric_w = max([len("metric")] + [len(str(row.get("metric", ""))) for row in cmp.rows])
+    unit_w = max([len("unit")] + [len(str(row.get("unit", ""))) for row in cmp.rows])
+    value_w = [max([0] + [len(c[k]) for c in cells]) for k in range(len(names))]
+    wide = metric_w + unit_w + sum(max(len(n), w) for n, w in zip(names, value_w)) + 3 * (len(names) + 2) + 1
+    legend: list[str] = []
+    if wide > (width or out_console.width):
+        legend = [f"#{k + 1} = {name}" for k, name in enumerate(cmp.names)]
+        names = [f"#{k + 1}" for k in range(len(names))]
+    t = FoldTable(title=plain(f"comparison on {machine} (CAM reference: {cmp.reference})"), header_style="bold")
     t.add_column("metric")
     t.add_column("unit")
     for name in names:
-        t.add_column(plain(name), justify="right")
-    for row in cmp.rows:
-        t.add_row(plain(row.get("metric", "")), plain(row.get("unit", "")),
-                  *(plain(_fmt(row.get(n))) for n in cmp.names))
-    return t
+        t.add_column(plain(name), justify="right", no_wrap=True)
+    for row, values in zip(cmp.rows, cells):
+        t.add_row(plain(row.get("metric", "")), plain(row.get("unit", "")), *(plain(v) for v in values))
+    return t, legend

@@ -9,10 +9,9 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.table import Table
 
 from controller import __version__
-from controller.cli.console import OutputError, out_console, plain, writable_file
+from controller.cli.console import FoldTable, OutputError, out_console, plain, writable_file
 from controller.cli.options import DEFAULT_MACHINE, MachineOption
 from controller.errors import CncError, printable
 from controller.io import atomic_write_bytes
@@ -81,7 +80,7 @@ def compensate(
 
 def _print_result(con, r, target: Path) -> None:
     con.print(printable(f"wrote {target}"), markup=False)
-    table = Table(title=plain(f"{r.file}: tolerance ε = {r.tolerance_mm * 1000:g} µm"), header_style="bold")
+    table = FoldTable(title=plain(f"{r.file}: tolerance ε = {r.tolerance_mm * 1000:g} µm"), header_style="bold")
     for name in ("", "before", "after"):
         table.add_column(name, justify="right" if name else "left")
     table.add_row("Er max (µm)", f"{r.er_before.max_mm * 1000:.3f}", f"{r.er_after.max_mm * 1000:.3f}")

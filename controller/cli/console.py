@@ -3,6 +3,8 @@
 The consoles print user text (file names, NC lines, option values) as typed: rich's emoji codes
 are off (``:b:`` stays ``:b:``), and text that goes through rich's markup (tables, titles) is
 passed through :func:`plain` first, so ``[bold]`` in a file name is printed, not interpreted.
+Tables are :class:`FoldTable`: on a narrow terminal (80 columns) a cell wraps onto more lines
+instead of being cut with "…", so a name is always shown whole.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from pathlib import Path
 
 from rich.console import Console
 from rich.markup import escape
+from rich.table import Table
 from rich.text import Text
 
 from controller.io import check_writable_folder
@@ -26,6 +29,14 @@ EXIT_INTERRUPTED = 130
 
 err_console = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
 out_console = Console(highlight=False, soft_wrap=True, emoji=False)
+
+
+class FoldTable(Table):
+    """A ``rich.table.Table`` whose columns fold text that does not fit (``overflow="fold"``)
+    instead of cutting it with an ellipsis, unless a column asks otherwise."""
+
+    def add_column(self, *args, overflow: str = "fold", **kwargs) -> None:
+        super().add_column(*args, overflow=overflow, **kwargs)
 
 
 class OutputError(Exception):

@@ -14,9 +14,9 @@ from typing import Annotated, Any
 import typer
 from rich import box
 from rich.console import Console
-from rich.table import Table
 from rich.text import Text
 
+from controller.cli.console import FoldTable
 from controller.cli.options import SetOption
 from controller.units import per_s_to_per_min
 from machine_models import AXIS_NAMES, MachineModel, load_machine
@@ -80,15 +80,15 @@ def check(
 # ---------------------------------------------------------------------------------------
 
 
-def _new_table(title: str) -> Table:
-    table = Table(
+def _new_table(title: str) -> FoldTable:
+    table = FoldTable(
         title=Text(title, style="bold"), title_justify="left", box=box.SIMPLE_HEAD, pad_edge=False
     )
     table.add_column("key", no_wrap=True)
     return table
 
 
-def _controller_table(model: MachineModel) -> Table:
+def _controller_table(model: MachineModel) -> FoldTable:
     table = _new_table("[controller]")
     table.add_column("value", justify="right", no_wrap=True)
     table.add_column("unit", no_wrap=True)
@@ -100,7 +100,7 @@ def _controller_table(model: MachineModel) -> Table:
     return table
 
 
-def _per_axis_table(title: str, group: Any, cls: type) -> Table:
+def _per_axis_table(title: str, group: Any, cls: type) -> FoldTable:
     table = _new_table(f"[{title.lower()}.x], [{title.lower()}.y], [{title.lower()}.z]")
     for axis in AXIS_NAMES:
         table.add_column(axis.upper(), justify="right", no_wrap=True)

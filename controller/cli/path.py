@@ -19,9 +19,8 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.table import Table
 
-from controller.cli.console import OutputError, bold, out_console, writable_file
+from controller.cli.console import FoldTable, OutputError, bold, out_console, writable_file
 from controller.cli.options import (
     DEFAULT_MACHINE, DialectOption, LoopLimitOption, MachineOption, ProgramArgument, SetOption,
 )
@@ -112,7 +111,7 @@ def print_summary(path, name: str, settings) -> None:
     con.print(f"settings: bspline_knots={settings.bspline_knots}, cspline_window={settings.cspline_window}, "
               f"arc_radius_tolerance_mm={settings.arc_radius_tolerance_mm:g}", markup=False)
     t = path.element_table
-    table = Table(title="elements by kind", header_style="bold")
+    table = FoldTable(title="elements by kind", header_style="bold")
     for col, justify in (("kind", "left"), ("elements", "right"), ("length mm", "right")):
         table.add_column(col, justify=justify)
     counts = Counter(zip(t.kind_code.tolist(), t.rapid.tolist()))
@@ -144,7 +143,7 @@ def print_error(path, step_mm: float) -> None:
               f"{er.cam_to_path_max_mm * 1e3:.3f} µm", markup=False)
     if not er.zones:
         return
-    table = Table(title="largest error zones", header_style="bold")
+    table = FoldTable(title="largest error zones", header_style="bold")
     for col in ("Er µm", "lines", "peak line", "s from mm", "s to mm", "side"):
         table.add_column(col, justify="right")
     for z in er.zones:

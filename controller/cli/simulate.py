@@ -8,10 +8,9 @@ from typing import Annotated, Optional
 
 import numpy as np
 import typer
-from rich.table import Table
 
 from controller.cli.console import (
-    EXIT_VIOLATIONS, OutputError, err_console, out_console, plain, writable_file, writable_folder,
+    EXIT_VIOLATIONS, FoldTable, OutputError, err_console, out_console, plain, writable_file, writable_folder,
 )
 from controller.cli.options import (
     DEFAULT_MACHINE, DialectOption, LoopLimitOption, MachineOption, OutOption, ProgramArgument,
@@ -160,7 +159,7 @@ def print_summary(result, console) -> None:
     """The run's numbers, its limit violations, exemptions by rule and limit use, and its slowest
     zones (by time lost against the programmed feed)."""
     m = result.metrics
-    t = Table(show_header=False, box=None, pad_edge=False)
+    t = FoldTable(show_header=False, box=None, pad_edge=False)
     t.add_column(style="bold")
     t.add_column()
     t.add_row("program", plain(f"{result.program.file} ({m['blocks']} blocks, {result.program.dialect.value})"))
@@ -196,7 +195,7 @@ def print_summary(result, console) -> None:
                       f"({v.cycles} cycles, worst at t = {v.t_s:.3f} s)", markup=False)
     zones = m.get("slowest_zones", [])
     if zones:
-        z = Table(title="slowest zones", header_style="bold")
+        z = FoldTable(title="slowest zones", header_style="bold")
         for col in ("NC lines", "s (mm)", "time (s)", "lost (s)", "min feed / F", "binding limit"):
             z.add_column(col)
         for zone in zones:

@@ -18,9 +18,10 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.table import Table
 
-from controller.cli.console import EXIT_VIOLATIONS, OutputError, err_console, out_console, writable_folder
+from controller.cli.console import (
+    EXIT_VIOLATIONS, FoldTable, OutputError, err_console, out_console, writable_folder,
+)
 from controller.cli.options import DEFAULT_MACHINE, MachineOption, ProgramArgument, set_option
 from controller.errors import CncError
 
@@ -151,7 +152,7 @@ def _print_summary(con, result, written, out: Path) -> None:
         con.print(f"{len(warned)} point(s) raised Python warnings (kept in sweep.json), e.g. {warned[0].warnings[0]}",
                   markup=False)
     by_index = {p.index: p for p in result.points}
-    table = Table(title="Pareto front", caption=f"error = {key}", header_style="bold")
+    table = FoldTable(title="Pareto front", caption=f"error = {key}", header_style="bold")
     names = short_names([s.name for s in result.sweep.params])
     for name in names + ["cycle time (s)", "error (µm)", "violations"]:
         table.add_column(name, justify="right", overflow="fold")

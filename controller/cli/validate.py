@@ -8,10 +8,9 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
-from rich.table import Table
 
 from controller import __version__
-from controller.cli.console import OutputError, err_console, out_console
+from controller.cli.console import FoldTable, OutputError, err_console, out_console
 from controller.cli.options import DEFAULT_MACHINE, DialectOption, MachineOption, SetOption
 from controller.io import write_figure
 
@@ -73,7 +72,7 @@ def _f(value, fmt: str = ".2f") -> str:
 def print_validation(v, console) -> None:
     """Summary, runs, categories and the line groups with the largest differences."""
     d = v.to_dict()
-    t = Table(show_header=False, box=None, pad_edge=False)
+    t = FoldTable(show_header=False, box=None, pad_edge=False)
     t.add_column(style="bold")
     t.add_column()
     t.add_row("program", v.program)
@@ -86,7 +85,7 @@ def print_validation(v, console) -> None:
     t.add_row("blocks within 10 %", f"{d['share_within_10pct']:.1%} of the measured time "
                                     f"({d['block_groups']} line groups)")
     console.print(t)
-    runs = Table(title="runs (s)", header_style="bold")
+    runs = FoldTable(title="runs (s)", header_style="bold")
     for col in ("log#run", "measured", "predicted", "error %", "feed override", "used"):
         runs.add_column(col, justify="left" if col == "log#run" else "right", no_wrap=col == "log#run")
     for r in d["runs"]:
@@ -96,7 +95,7 @@ def print_validation(v, console) -> None:
                      _f(r["predicted_cycle_time_s"]), _f(r["error_pct"], "+.2f"), ovr,
                      "yes" if r["used"] else f"no: {r['end_reason']}")
     console.print(runs)
-    cats = Table(title="time by category (s, median of the runs)", header_style="bold")
+    cats = FoldTable(title="time by category (s, median of the runs)", header_style="bold")
     model = all("model_s" in row for row in d["by_category"].values())
     for col in ("category", "measured", "predicted", "difference") + (("model's own split",) if model else ()):
         cats.add_column(col, justify="left" if col == "category" else "right")
@@ -108,7 +107,7 @@ def print_validation(v, console) -> None:
         cats.add_row(*cells)
     console.print(cats)
     blocks = sorted(d["blocks"], key=lambda b: -abs(b["predicted_s"] - b["measured_s"]))[:TERMINAL_BLOCKS]
-    bt = Table(title=f"largest differences of {len(d['blocks'])} line groups (all in validation.json)",
+    bt = FoldTable(title=f"largest differences of {len(d['blocks'])} line groups (all in validation.json)",
                header_style="bold")
     for col in ("lines", "category", "measured (s)", "predicted (s)", "error (%)"):
         bt.add_column(col, justify="left" if col in ("lines", "category") else "right")

@@ -12,6 +12,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from controller.analysis.plots import new_figure
+from controller.units import per_s_to_per_min
 from controller.validation.compare import Validation
 
 MEASURED_COLOUR = "#1f77b4"
@@ -46,23 +47,23 @@ def cumulative_time_figure(v: Validation) -> Figure:
 
 
 def feed_time_figure(v: Validation) -> Figure:
-    """The log's Feed_Rate (mm/s) of each run over the time since ACTIVE, and the predicted path
-    feed (set-points) of each distinct simulation."""
+    """The log's Feed_Rate of each run over the time since ACTIVE, and the predicted path feed
+    (set-points) of each distinct simulation, drawn in mm/min (the unit of every vcnc figure)."""
     fig = new_figure(10.0, 4.5)
     ax = fig.subplots()
     for k, c in enumerate(v.compared):
         # the log reports Feed_Rate when it changes: the value holds until the next observation
-        ax.plot(c.run.feed_rate_t_s, c.run.feed_rate_mm_s, color=MEASURED_COLOUR, lw=0.7, drawstyle="steps-post",
+        ax.plot(c.run.feed_rate_t_s, per_s_to_per_min(c.run.feed_rate_mm_s), color=MEASURED_COLOUR, lw=0.7, drawstyle="steps-post",
                 alpha=0.8 if k == 0 else 0.35, label="measured Feed_Rate" if k == 0 else None)
     seen = set()
     for c in v.compared:
         if id(c.prediction) in seen:
             continue
         seen.add(id(c.prediction))
-        ax.plot(c.prediction.feed_t_s, c.prediction.feed_mm_s, color=PREDICTED_COLOUR, lw=0.7, alpha=0.8,
+        ax.plot(c.prediction.feed_t_s, per_s_to_per_min(c.prediction.feed_mm_s), color=PREDICTED_COLOUR, lw=0.7, alpha=0.8,
                 label="predicted feed" if len(seen) == 1 else None)
     ax.set_xlabel("time since ACTIVE (s)")
-    ax.set_ylabel("path feed (mm/s)")
+    ax.set_ylabel("path feed (mm/min)")
     ax.set_title(f"{Path(v.program).name} on {v.machine.name}", fontsize=10)
     ax.legend(loc="upper right")
     ax.grid(alpha=0.3)

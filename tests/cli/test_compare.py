@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 
 import pytest
@@ -43,11 +44,35 @@ def test_the_terminal_table_shortens_names_only_while_they_stay_distinct():
 
     def headers(names):
         cmp = SimpleNamespace(names=names, reference="r", rows=[{"metric": "m", "unit": "", **dict.fromkeys(names, 1)}])
-        return [c.header for c in terminal_table(cmp, "kx10").columns[2:]]
+        return [c.header for c in terminal_table(cmp, "kx10", width=200)[0].columns[2:]]
 
     assert headers(["a/p.mpf", "b/q.mpf"]) == ["p", "q"]
     assert headers(["a/p.mpf", "b/p.mpf"]) == ["a/p.mpf", "b/p.mpf"]
     assert headers(["[red]x.mpf", "y.mpf"]) == ["\\[red]x", "y"]  # escaped: shown as typed
+
+
+def test_long_names_fit_80_columns_whole_in_a_legend():
+    from types import SimpleNamespace
+
+    from rich.console import Console
+
+    from controller.cli.compare import terminal_table
+
+    names = [f"finishing_pass_customer_part_4711_revision_{r}_with_a_long_name.mpf" for r in "BC"] + ["s.mpf"]
+    rows = [{"metric": "time_share_below_90pct_with_a_longer_name", "unit": "share", **dict.fromkeys(names, 0.1234)},
+            {"metric": "axis_jerk_rms_mm_s3", "unit": "mm/s³", **dict.fromkeys(names, 71710.5)}]
+    table, legend = terminal_table(SimpleNamespace(names=names, reference="r", rows=rows), "kx10", width=80)
+    console = Console(width=80, record=True, file=io.StringIO())
+    console.print(table)
+    text = console.export_text()
+    assert max(len(line) for line in text.splitlines()) <= 80
+    assert [c.header for c in table.columns[2:]] == ["#1", "#2", "#3"]
+    assert legend == [f"#{k + 1} = {n}" for k, n in enumerate(names)]
+    assert "7.171e+04" in text and "…" not in text
+    first_column = "".join(line.split("│")[1].strip() for line in text.splitlines() if line.startswith("│"))
+    assert "time_share_below_90pct_with_a_longer_name" in first_column  # folded onto two lines, not cut
+    wide, legend = terminal_table(SimpleNamespace(names=names, reference="r", rows=rows), "kx10", width=300)
+    assert legend == [] and [c.header for c in wide.columns[2:]] == [n[:-4] for n in names]
 
 
 def test_the_same_name_in_two_folders_keeps_both_and_writes_every_file(programs, tmp_path, capsys):

@@ -256,3 +256,22 @@ def test_optional_stop_switch_makes_m1_stop(tmp_path, capsys):
     assert runs["on"]["cycle_time_by_category_s"]["other"] == pytest.approx(3.0)
     assert runs["on"]["cycle_time_s"] > runs["off"]["cycle_time_s"] + 3.0  # and the path stops at M1
     assert "by category" in capsys.readouterr().out
+
+
+def test_the_summary_shows_a_long_program_name_whole_at_80_columns(tmp_path):
+    import io
+
+    from rich.console import Console
+
+    from controller.cli.simulate import print_summary
+    from controller.simulate import simulate
+
+    prog = tmp_path / ("finishing_pass_customer_part_4711_revision_B_" + "x" * 40 + ".mpf")
+    prog.write_text("G1 X10 F3000\nG1 Y10\n")
+    console = Console(width=80, record=True, file=io.StringIO())
+    print_summary(simulate(prog), console)
+    text = console.export_text()
+    assert max(len(line) for line in text.splitlines()) <= 80 and "…" not in text
+    lines = text.splitlines()
+    start = len(lines[0]) - len(lines[0][len("program"):].lstrip())  # where the value column starts
+    assert str(prog) in "".join(line[start:].rstrip() for line in lines[:4])  # folded, not cut
