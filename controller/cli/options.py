@@ -35,4 +35,4 @@ OutOption = Annotated[Optional[Path], typer.Option("--out", "-o", metavar="DIR",
 #: the help text names; the reader is not imported with the app, see controller.cli.app).
 LoopLimitOption = Annotated[Optional[int], typer.Option(
     "--loop-limit", metavar="LINES", min=0,
-    help="lines a program may execute again in loops before it counts as an endless loop (default 50000)")]
+    help="lines a program may execute again in loops before it counts as an endless loop (default 25000)")]

@@ -60,7 +60,7 @@ def test_the_loop_limit_names_the_last_jump_back_and_can_be_raised():
     (e,) = info.value.errors
     assert (e.loc.line, e.loc.column) == (4, 1) and "--loop-limit" in e.message
     assert len(read_program("t.mpf", text=text, loop_limit=20_000).blocks) == 5001
-    assert LOOP_LIMIT == 50_000
+    assert LOOP_LIMIT == 25_000  # the documented default (was 50,000: 1.7 s of CPU on the counter loop, too near 2 s)
 
 
 def test_progress_is_reported_every_so_many_lines(monkeypatch):
