@@ -52,6 +52,11 @@ def _arguments_by_metavar() -> None:
 
 _arguments_by_metavar()
 
+#: The exit codes as ``vcnc --help`` lists them (the module docstring has the details).
+EXIT_CODES_HELP = ("Exit codes: 0 ok; 1 limit violations with simulate --strict, or some sweep points failed; "
+                   "2 bad input (program, machine file, --set, option); 3 an output cannot be written; "
+                   "4 internal error (a bug: please report it); 130 interrupted.")
+
 #: Every command module, in the order of ``vcnc --help``; each has ``register(app)``.
 COMMANDS = (check, machine, path, simulate, compare, testpiece, compensate, sweep, study, validate, calibrate)
 
@@ -62,6 +67,7 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,  # plain help: option values by their metavar, flags without a type
+    epilog=EXIT_CODES_HELP,
 )
 
 

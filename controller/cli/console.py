@@ -43,6 +43,14 @@ class OutputError(Exception):
     """An output file or directory could not be written (exit code 3)."""
 
 
+def hms(seconds: float) -> str:
+    """A duration in s as ``h:mm:ss.s`` (``0:01:05.3`` for 65.3 s), rounded to 0.1 s."""
+    tenths = round(float(seconds) * 10)
+    minutes, tenth_s = divmod(tenths, 600)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}:{minutes:02d}:{tenth_s // 10:02d}.{tenth_s % 10}"
+
+
 def plain(text: object) -> str:
     """``text`` as a string that rich's markup shows as it is (for table cells and titles)."""
     return escape(str(text))

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from controller.cli.console import (
-    EXIT_VIOLATIONS, FoldTable, OutputError, err_console, out_console, plain, writable_file, writable_folder,
+    EXIT_VIOLATIONS, FoldTable, OutputError, err_console, hms, out_console, plain, writable_file, writable_folder,
 )
 from controller.cli.options import (
     DEFAULT_MACHINE, DialectOption, LoopLimitOption, MachineOption, OutOption, ProgramArgument,
@@ -164,7 +164,7 @@ def print_summary(result, console) -> None:
     t.add_column()
     t.add_row("program", plain(f"{result.program.file} ({m['blocks']} blocks, {result.program.dialect.value})"))
     t.add_row("machine", f"{result.machine.name}, IPO cycle {m['ipo_cycle_s'] * 1000:g} ms, {m['profile'].upper()}")
-    t.add_row("cycle time", f"{m['cycle_time_s']:.3f} s")
+    t.add_row("cycle time", f"{m['cycle_time_s']:.3f} s ({hms(m['cycle_time_s'])})")
     split = {k: v for k, v in m["cycle_time_by_category_s"].items() if v > 0}
     if set(split) - {"feed", "rapid"}:
         t.add_row("  by category", ", ".join(f"{k.replace('_', ' ')} {v:.3f} s" for k, v in split.items()))

@@ -98,3 +98,13 @@ def test_the_loop_limit_default_in_the_help_is_the_readers():
     from controller.nc.interpreter import LOOP_LIMIT
 
     assert f"(default {LOOP_LIMIT})" in LoopLimitOption.__metadata__[0].help
+
+
+def test_the_help_lists_every_exit_code(capsys):
+    from controller.cli import console
+
+    assert main(["--help"]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    codes = [v for k, v in vars(console).items() if k.startswith("EXIT_")]
+    assert sorted(codes) == [0, 1, 2, 3, 4, 130]
+    assert out.count("Exit codes:") == 1 and all(f" {c} " in out.split("Exit codes:")[1] + " " for c in codes)
