@@ -10,6 +10,8 @@ Columns of the CSV (feeds in mm/min, like the NC program's F and every table and
                       wholly or in part (where the line starts inside a cycle, the instant the
                       set-point's arc length s crosses the line's first point, linear within
                       the cycle, as :class:`~controller.validation.lines.LineTimer` splits it);
+                      a single cycle at rest that the next line takes over without moving (the
+                      first set-point before a hold) does not count as the start;
 ``duration_s``        the run's time on the line, every pass of a loop summed
                       (:class:`~controller.validation.lines.LineTimer`: the lines add up to the
                       cycle time less its rounding to a whole IPO cycle, < 1 cycle);
@@ -86,8 +88,13 @@ class BlockTimes:
         ch = np.concatenate(self._changes)
         t0, s0, t1, s1 = ch[:, 0], ch[:, 1], ch[:, 3], ch[:, 4]
         before, after = ch[:, 2].astype(np.int64), ch[:, 5].astype(np.int64)
-        keep = (after >= 0) & (after <= n_lines)
-        np.minimum.at(start, after[keep], t1[keep])  # the first row that carries the line
+        # the first row that carries the line, unless it is a lone row at rest that the next
+        # change leaves without moving (row 0 of a program whose first line is a tool change:
+        # the set-point at rest stands one cycle for the first motion line, then the hold's rows)
+        lone = np.zeros(after.size, dtype=bool)
+        lone[:-1] = (t0[1:] == t1[:-1]) & (s1[1:] == s0[1:])
+        keep = (after >= 0) & (after <= n_lines) & ~lone
+        np.minimum.at(start, after[keep], t1[keep])
         starts = np.asarray(plan.line_start_s_mm, dtype=float)
         table = np.asarray(plan.line_no, dtype=np.int64)
         # a cycle that crosses line boundaries from the line of its first row to the line of its

@@ -120,3 +120,15 @@ def test_an_unwritable_blocks_file_is_exit_3_before_any_work(tmp_path, monkeypat
     assert "cannot write the block table there" in capsys.readouterr().err
     assert main(["simulate", str(prog), "--blocks", str(tmp_path)]) == 3
     assert "is a folder" in capsys.readouterr().err
+
+
+def test_a_tool_change_first_starts_the_first_move_after_it(tmp_path):
+    """Row 0 (at rest, t = 0) stands one cycle for the first motion line before the M6 hold's
+    rows: the move starts after the tool change, not at 0."""
+    prog = tmp_path / "m6.mpf"
+    prog.write_text("T1 M6\nG0 X10\nG1 X20 F3000\nM30\n")
+    result, rows = _run(prog)
+    change, rapid = rows[1], rows[2]
+    assert change["category"] == "tool_change"
+    assert change["duration_s"] == pytest.approx(result.machine.cycle.tool_change_s, abs=result.metrics["ipo_cycle_s"])
+    assert rapid["start_s"] == pytest.approx(change["start_s"] + change["duration_s"], abs=2e-6)
