@@ -3,6 +3,8 @@
 The consoles print user text (file names, NC lines, option values) as typed: rich's emoji codes
 are off (``:b:`` stays ``:b:``), and text that goes through rich's markup (tables, titles) is
 passed through :func:`plain` first, so ``[bold]`` in a file name is printed, not interpreted.
+Tables are :class:`FoldTable`: on a narrow terminal (80 columns) a cell wraps onto more lines
+instead of being cut with "…", so a name is always shown whole.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from pathlib import Path
 
 from rich.console import Console
 from rich.markup import escape
+from rich.table import Table
 from rich.text import Text
 
 from controller.io import check_writable_folder
@@ -28,8 +31,24 @@ err_console = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
 out_console = Console(highlight=False, soft_wrap=True, emoji=False)
 
 
+class FoldTable(Table):
+    """A ``rich.table.Table`` whose columns fold text that does not fit (``overflow="fold"``)
+    instead of cutting it with an ellipsis, unless a column asks otherwise."""
+
+    def add_column(self, *args, overflow: str = "fold", **kwargs) -> None:
+        super().add_column(*args, overflow=overflow, **kwargs)
+
+
 class OutputError(Exception):
     """An output file or directory could not be written (exit code 3)."""
+
+
+def hms(seconds: float) -> str:
+    """A duration in s as ``h:mm:ss.s`` (``0:01:05.3`` for 65.3 s), rounded to 0.1 s."""
+    tenths = round(float(seconds) * 10)
+    minutes, tenth_s = divmod(tenths, 600)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}:{minutes:02d}:{tenth_s // 10:02d}.{tenth_s % 10}"
 
 
 def plain(text: object) -> str:
