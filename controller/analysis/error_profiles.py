@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.analysis._arrays import lines_near, readonly, runs, weighted_percentile
-from controller.nearest import Curve, PolylineIndex, Projection, project, segment_guess
+from controller.nearest import Curve, PolylineIndex, Projection, project, project_local, segment_guess
 
 DEFAULT_N_ZONES = 5
 DEFAULT_MERGE_GAP_MM = 0.1
@@ -281,6 +281,36 @@ def deviation_and_feet(curve: Curve, reference: Curve, *, two_sided: bool = True
     return merge_profiles(parts), back
 
 
+def local_deviation(curve: Curve, reference: Curve, reference_s_on_curve_mm: np.ndarray) -> tuple[ErrorProfile, Projection]:
+    """Two-way deviation of ``curve`` from ``reference`` by local nearest points (the run's Er).
+
+    As :func:`deviation_and_feet` (two-sided), but every distance is the *local* one of
+    :func:`controller.nearest.project_local`: the nearest point among the segments near the
+    query's home, within W = 3 R of arc length, R being the query's distance to its home point.
+    The homes come from ``reference_s_on_curve_mm`` (M,), mm: where ``curve`` passes each
+    reference vertex (for the CAM polyline on the controller path: the path s at the end of the
+    vertex's block).  A reference vertex k is searched on ``curve`` around that s; a curve vertex
+    at s around the reference parameter of s, linear between the reference vertices' homes (made
+    non-decreasing).  On a curve that does not come back near itself this is the global deviation
+    (the window holds the global foot, :mod:`controller.nearest.local`); where the curve retraces
+    itself, each sample is measured against its own pass.
+
+    Returns
+    -------
+    (ErrorProfile, Projection)
+        The profile along ``curve``'s s (reference vertices placed at their feet), and the
+        projection of the reference vertices (M,) on ``curve``.
+    """
+    home = np.maximum.accumulate(np.asarray(reference_s_on_curve_mm, dtype=float).reshape(-1))
+    if home.size != reference.s_mm.size:
+        raise ValueError(f"local_deviation: reference_s_on_curve_mm must have M = {reference.s_mm.size} "
+                         f"entries, got {home.size}")
+    back = project_local(reference.pos_mm, curve, home)
+    fwd = project_local(curve.pos_mm, reference, np.interp(curve.s_mm, home, reference.s_mm))
+    return merge_profiles([(curve.s_mm, fwd.distance_mm, curve.vertex_line, fwd.s_mm),
+                           (back.s_mm, back.distance_mm, back.line, reference.s_mm)]), back
+
+
 def compensation_change(original: Curve, compensated: Curve) -> ErrorProfile:
     """``E``: original controller path vs the compensated one, two-way, along the original's s."""
     return deviation_profile(original, compensated)
@@ -289,7 +319,7 @@ def compensation_change(original: Curve, compensated: Curve) -> ErrorProfile:
 def contour_error(act_mm: np.ndarray, commanded: Curve, s_cmd_mm: np.ndarray, line: np.ndarray, *,
                   window_mm: float | None = None,
                   commanded_index: PolylineIndex | None = None) -> ErrorProfile:
-    """Contour error: distance of each actual position to the commanded path.
+    """Contour error: distance of each actual position to the commanded path, near its own place.
 
     Parameters
     ----------
@@ -299,20 +329,24 @@ def contour_error(act_mm: np.ndarray, commanded: Curve, s_cmd_mm: np.ndarray, li
         The commanded path: the set-point polyline (``Curve.from_samples(s_mm, pos_mm, line)``)
         or the controller path (with ``evaluate``).
     s_cmd_mm : ndarray, shape (N,)
-        Commanded path parameter at each cycle, mm (the profile's s; non-decreasing).
+        Commanded path parameter at each cycle, mm (the profile's s and each point's home).
     line : ndarray of int, shape (N,)
         NC line at each cycle.
     window_mm : float, optional
-        Search only within ±window of the commanded s (the same place on the path); must exceed
-        the lag along the path (v/Kv without feedforward).  Default: the whole path.
+        Search within ± this of the commanded s.  Default: the local nearest point
+        (:func:`controller.nearest.project_local`): within ± 3 R, R = the distance of the actual
+        position to the commanded path's point at its commanded s (the following error when the
+        set-point lies on the path).  That window holds the global nearest point unless the path
+        comes back near the tool by another pass (a retrace), which is not the same place.
     commanded_index : PolylineIndex, optional
-        Prebuilt index of ``commanded`` (to reuse it).
+        Prebuilt index of ``commanded`` (accepted for reuse; the windowed searches need none).
     """
     s_cmd = np.asarray(s_cmd_mm, dtype=float)
-    if window_mm is None:  # the commanded s tells each point where to start its global search
-        proj = project(act_mm, commanded_index or commanded, segment_guess=segment_guess(commanded.s_mm, s_cmd))
+    reference = commanded_index or commanded
+    if window_mm is None:
+        proj = project_local(act_mm, reference, s_cmd)
     else:
-        proj = project(act_mm, commanded_index or commanded, s_hint_mm=s_cmd, window_mm=window_mm)
+        proj = project(act_mm, reference, s_hint_mm=s_cmd, window_mm=window_mm)
     return ErrorProfile(s_cmd, proj.distance_mm, line, proj.s_mm)
 
 

@@ -12,7 +12,8 @@ drive model, give the controller path and the CAM polyline as :class:`Curve`, an
     measures = measure_run(run, path=path_curve, cam=cam)
     write_json(outdir / "metrics.json", measures.summary())
 
-Which measure needs what: Er needs ``path`` and ``cam``; the contour error needs ``act_mm`` (against
+Which measure needs what (every distance a local nearest point, see :func:`measure_run`): Er
+needs ``path`` and ``cam``; the contour error needs ``act_mm`` (against
 ``path`` if given, else against the set-point polyline); the total error needs ``act_mm`` and
 ``cam``; curvature continuity needs ``curvature`` (path samples).  Missing inputs give None.
 """
@@ -25,15 +26,14 @@ import numpy as np
 
 from controller.analysis._arrays import readonly
 from controller.analysis.error_profiles import (
-    ErrorProfile, FollowingError, contour_error, deviation_and_feet, following_error, merge_profiles,
+    ErrorProfile, FollowingError, contour_error, following_error, local_deviation, merge_profiles,
 )
 from controller.analysis.slowdown import Slowdown, slowdown
 from controller.analysis.surface import (
     CurvatureContinuity, SurfaceProxies, curvature_continuity, surface_proxies,
 )
-from controller.nearest import Curve, PolylineIndex, Projection, project_to_polyline, segment_guess
+from controller.nearest import Curve, Projection, project, project_local
 
-DEFAULT_WINDOW_MM = 5.0
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -154,9 +154,18 @@ class RunMeasures:
 
 
 def measure_run(run: RunArrays, *, path: Curve | None = None, cam: Curve | None = None,
-                curvature: tuple[np.ndarray, ...] | None = None, contour_window_mm: float | None = None,
-                total_window_mm: float = DEFAULT_WINDOW_MM) -> RunMeasures:
+                curvature: tuple[np.ndarray, ...] | None = None, cam_s_mm: np.ndarray | None = None,
+                contour_window_mm: float | None = None) -> RunMeasures:
     """All measures of one run.
+
+    Every distance (Er, contour, total error) is a **local** nearest point
+    (:func:`controller.nearest.project_local`): each query point is searched near its own place
+    on the reference, its *home* (an IPO sample: its commanded s; a CAM point: where the path
+    passes it; a path sample: the CAM parameter between the homes of its CAM points), within
+    ± 3 R of arc length, R being its distance to its home point.  Where the path does not come
+    back near itself that is the global nearest point; where it retraces itself (back and forth,
+    repeated circles, multi-turn arcs) each sample is measured against its own pass, so the cost
+    per sample does not grow with the number of passes.
 
     Parameters
     ----------
@@ -168,37 +177,32 @@ def measure_run(run: RunArrays, *, path: Curve | None = None, cam: Curve | None 
     curvature : tuple, optional
         ``(s_mm (M,), curvature (M, 3), block (M,), line (M,), tangent (M, 3))`` path samples for
         :func:`~controller.analysis.surface.curvature_continuity` (``tangent`` may be None).
+    cam_s_mm : ndarray, shape (K,), optional
+        The commanded path's s at each CAM vertex (the end of its block: where the controller
+        passes the programmed point), mm, non-decreasing: the CAM points' homes.  Default: their
+        global nearest points on ``path`` (else on the set-point polyline), made non-decreasing.
     contour_window_mm : float, optional
-        Search the commanded path only within ± this of the commanded s (default: everywhere).
-    total_window_mm : float
-        Half-width (in commanded s) of the search of each CAM point on the actual polyline, around
-        the place where the controller path passes it (needs ``path``; else a global search).
+        Search the commanded path within ± this of the commanded s instead of the local window.
 
     Returns
     -------
     RunMeasures
     """
-    # one k-d tree per reference, shared by the measures against it (the CAM polyline: Er and the
-    # total error; the path: Er and the contour error), and the CAM points' feet on the path
-    # (Er's second half) reused as the total error's search hint
     has_act = run.act_mm is not None
     cam_line = cam.as_polyline() if cam is not None else None
-    cam_index = PolylineIndex.build(cam_line) if cam is not None and (path is not None or has_act) else None
-    path_index = PolylineIndex.build(path) if path is not None and (cam is not None or has_act) else None
+    if cam is not None and cam_s_mm is None and (path is not None or has_act):
+        on = path if path is not None else Curve.from_samples(run.s_mm, run.pos_mm, run.line)
+        cam_s_mm = np.maximum.accumulate(project(cam.pos_mm, on).s_mm)
     er = cam_on_path = None
     if path is not None and cam is not None:
-        er, cam_on_path = deviation_and_feet(path, cam_line, curve_index=path_index, reference_index=cam_index)
+        er, cam_on_path = local_deviation(path, cam_line, cam_s_mm)
     contour = following = total = None
     if has_act:
-        if path is not None:
-            contour = contour_error(run.act_mm, path, run.s_mm, run.line, window_mm=contour_window_mm,
-                                    commanded_index=path_index)
-        else:
-            commanded = Curve.from_samples(run.s_mm, run.pos_mm, run.line)
-            contour = contour_error(run.act_mm, commanded, run.s_mm, run.line, window_mm=contour_window_mm)
+        commanded = path if path is not None else Curve.from_samples(run.s_mm, run.pos_mm, run.line)
+        contour = contour_error(run.act_mm, commanded, run.s_mm, run.line, window_mm=contour_window_mm)
         following = following_error(run.pos_mm, run.act_mm, run.line)
         if cam is not None:
-            total = _total_error(run, cam_index, cam_on_path, total_window_mm)
+            total = _total_error(run, cam_line, cam_s_mm, cam_on_path)
     sd = slowdown(run.t_s, run.s_mm, run.feed_mm_s, run.feed_prog_mm_s, run.line, run.binding, run.names,
                   rapid=run.rapid, dwell_s=run.dwell_s)
     sp = surface_proxies(run.t_s, run.pos_mm, run.feed_mm_s, run.feed_prog_mm_s, binding=run.binding,
@@ -210,18 +214,14 @@ def measure_run(run: RunArrays, *, path: Curve | None = None, cam: Curve | None 
     return RunMeasures(er, contour, total, following, sd, sp, cc)
 
 
-def _total_error(run: RunArrays, cam_index: PolylineIndex, cam_on_path: Projection | None,
-                 window_mm: float) -> ErrorProfile:
-    """Two-way actual vs CAM; the CAM → actual half searches near where the path passes each CAM
-    point (``cam_on_path``, windowed on the commanded s), so no k-d tree over millions of actual
-    samples is built."""
-    cam = cam_index.curve
+def _total_error(run: RunArrays, cam: Curve, cam_s_mm: np.ndarray, cam_on_path: Projection | None) -> ErrorProfile:
+    """Two-way actual vs CAM, by local nearest points: each actual sample near the CAM parameter
+    of its commanded s (linear between the CAM points' homes), each CAM point on the actual
+    polyline (parametrised by the commanded s) near its foot on the path (``cam_on_path``), else
+    near its home ``cam_s_mm``."""
+    home = np.maximum.accumulate(np.asarray(cam_s_mm, dtype=float))
     actual = Curve.from_samples(run.s_mm, run.act_mm, run.line)
-    guess = None if cam_on_path is None else segment_guess(cam_on_path.s_mm, run.s_mm)
-    fwd = project_to_polyline(run.act_mm, cam_index, segment_guess=guess)
-    if cam_on_path is not None:
-        back = project_to_polyline(cam.pos_mm, actual, s_hint_mm=cam_on_path.s_mm, window_mm=window_mm)
-    else:
-        back = project_to_polyline(cam.pos_mm, actual)
+    fwd = project_local(run.act_mm, cam, np.interp(run.s_mm, home, cam.s_mm))
+    back = project_local(cam.pos_mm, actual, home if cam_on_path is None else cam_on_path.s_mm)
     return merge_profiles([(run.s_mm, fwd.distance_mm, run.line, fwd.s_mm),
-                   (back.s_mm, back.distance_mm, back.line, cam.s_mm)])
+                           (back.s_mm, back.distance_mm, back.line, cam.s_mm)])

@@ -59,8 +59,10 @@ def reference_step_mm(length_mm: float) -> float:
     return max(REFERENCE_STEP_MM, length_mm / MAX_REFERENCE_SAMPLES)
 
 
-def cam_points(program: NcProgram, path: Path) -> CamPolyline:
-    """The CAM reference polyline of a program: its programmed points, (K, 3) mm and NC lines (K,).
+def cam_points(program: NcProgram, path: Path, *, with_s: bool = False) -> CamPolyline:
+    """The CAM reference polyline of a program: its programmed points, (K, 3) mm and NC lines (K,)
+    (and with ``with_s`` their s on the controller path (K,) mm: 0 for the start point, the end
+    of its block for an end point, the point's own s for an arc point — the measures' homes).
 
     Line and spline blocks contribute their end point (spline points are the programmed
     points, i.e. BSPLINE control points); arcs contribute points every
@@ -97,6 +99,11 @@ def cam_points(program: NcProgram, path: Path) -> CamPolyline:
     pts = np.vstack([np.asarray(path.start_mm, dtype=float)[None, :], pts])
     lines = np.concatenate([[path.blocks[0].line if path.blocks else 0], line_of[owner]])
     keep = np.r_[True, np.any(np.abs(np.diff(pts, axis=0)) > 1e-12, axis=1)]
+    if with_s:
+        s_end = np.repeat(s1, count)
+        if on_arc.any():
+            s_end[on_arc] = s
+        return pts[keep], lines[keep], np.concatenate([[0.0], s_end])[keep]
     return pts[keep], lines[keep]
 
 
@@ -290,9 +297,10 @@ def exact_measures(program: NcProgram, path: Path, samples: PathSamples, plan: F
     ref_pos = path.evaluate(ref_s, 0, sorted_input=True)[0]
     path_curve = Curve.from_samples(ref_s, ref_pos, path.line_at(ref_s, sorted_input=True),
                                     evaluate=_position_any_order(path))
-    points, lines = cam if cam is not None else cam_points(program, path)
+    points, lines, cam_s = (*cam, None) if cam is not None else cam_points(program, path, with_s=True)
     curvature = (samples.s_mm, samples.curvature, samples.block, samples.line, samples.tangent)
-    measures = measure_run(run, path=path_curve, cam=Curve.from_points(points, lines), curvature=curvature)
+    measures = measure_run(run, path=path_curve, cam=Curve.from_points(points, lines), curvature=curvature,
+                           cam_s_mm=cam_s)
     return measures, step * cycles.stride
 
 

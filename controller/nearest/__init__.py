@@ -18,13 +18,16 @@ segment and its NC line.
 Modules: ``curve`` (Curve, Projection), ``segments`` (the clamped point-segment projection
 every search uses), ``index`` (PolylineIndex, the k-d tree search with its certificate, the
 ordered walk), ``window`` (search within ± w of a parameter hint), ``polyline`` (point ->
-polyline), ``exact`` (point -> curve: Newton refinement on r(s)).
+polyline), ``exact`` (point -> curve: Newton refinement on r(s)), ``local`` (the nearest point
+near each point's own place on the reference, with a window derived from its distance to that
+place: the measures of a run, whose cost does not grow when the path retraces itself).
 """
 
 from controller.nearest.curve import Curve, Projection
 from controller.nearest.exact import project, project_to_curve
 from controller.nearest.index import PolylineIndex
+from controller.nearest.local import LOCAL_REACH, home_points, local_window_mm, project_local
 from controller.nearest.polyline import project_to_polyline, segment_guess
 
-__all__ = ["Curve", "PolylineIndex", "Projection", "project", "project_to_curve", "project_to_polyline",
-           "segment_guess"]
+__all__ = ["LOCAL_REACH", "Curve", "PolylineIndex", "Projection", "home_points", "local_window_mm", "project",
+           "project_local", "project_to_curve", "project_to_polyline", "segment_guess"]

@@ -30,7 +30,7 @@ _NEWTON_CHUNK = 32_768
 
 
 def project_to_curve(points_mm: np.ndarray, reference: Curve | PolylineIndex, *,
-                     s_hint_mm: np.ndarray | None = None, window_mm: float | None = None,
+                     s_hint_mm: np.ndarray | None = None, window_mm: float | np.ndarray | None = None,
                      budget_pairs: int = DEFAULT_BUDGET_PAIRS,
                      segment_guess: np.ndarray | None = None) -> Projection:
     """Distance of points to the smooth curve a dense polyline samples (Newton-refined).

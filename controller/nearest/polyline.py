@@ -35,8 +35,9 @@ def project_to_polyline(points_mm: np.ndarray, reference: Curve | PolylineIndex,
         Expected curve parameter of each point, mm; with ``window_mm``, restricts the candidates
         to the segments within ``window_mm`` of it (in s).  Without it the whole polyline is
         searched.
-    window_mm : float, optional
-        Half-width of the search window in s, mm (required with ``s_hint_mm``).
+    window_mm : float or array_like, shape (N,), optional
+        Half-width of the search window in s, mm, for all points or per point (required with
+        ``s_hint_mm``).
     budget_pairs : int
         Largest number of (point, candidate segment) pairs held at once (memory bound).
     segment_guess : array_like of int, shape (N,), optional
@@ -68,11 +69,15 @@ def nearest_segments(p: np.ndarray, reference: Curve | PolylineIndex, s_hint_mm=
     gaps = isinstance(reference, PolylineIndex) and reference.segments is not None
     if s_hint_mm is not None:
         hint = np.asarray(s_hint_mm, dtype=float).reshape(-1)
-        if hint.size != len(p) or not window_mm >= 0.0:
-            raise ValueError(f"s_hint_mm must have N = {len(p)} entries and window_mm must be >= 0")
+        width = np.asarray(window_mm, dtype=float)
+        if (hint.size != len(p) or width.ndim > 1 or width.size not in (1, len(p))
+                or not np.all(width >= 0.0)):
+            raise ValueError(f"s_hint_mm must have N = {len(p)} entries and window_mm must be one "
+                             f"or N values >= 0")
         if gaps:
             raise ValueError("project_to_polyline: no windowed search on an index with gaps (segments)")
-        return window_search(curve, p, hint, float(window_mm), budget_pairs)
+        return window_search(curve, p, hint, float(width) if width.ndim == 0 else width.reshape(-1),
+                             budget_pairs)
     index = reference if isinstance(reference, PolylineIndex) else PolylineIndex.build(curve)
     if (len(p) >= WALK_MIN_POINTS and 4 * len(p) >= index.piece_segment.size
             and index.separation() is not None):

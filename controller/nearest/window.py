@@ -89,10 +89,11 @@ def _box_distance(p: np.ndarray, boxes: np.ndarray, block: np.ndarray) -> np.nda
     return np.sqrt(total, out=total)
 
 
-def window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: float,
+def window_search(curve: Curve, p: np.ndarray, s_hint: np.ndarray, window_mm: float | np.ndarray,
                   budget: int) -> tuple[np.ndarray, np.ndarray]:
     """Exact nearest segment (N,) and its u (N,) for points p (N, 3) mm among the segments whose
-    s range meets [s_hint − w, s_hint + w] (s_hint (N,) mm, w = ``window_mm``).
+    s range meets [s_hint − w, s_hint + w] (s_hint (N,) mm, w = ``window_mm``: one half-width
+    for all points or one per point (N,), mm).
 
     Branch and bound on runs of ``BLOCK`` segments: the run holding s_hint is measured first;
     the other runs of the window are measured only where their bounding box comes within the

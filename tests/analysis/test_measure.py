@@ -100,11 +100,12 @@ def test_run_figures(tmp_path):
     assert out.read_text().count("<img ") == 4
 
 
-def test_measure_run_shares_its_indices_without_changing_the_measures():
-    # measure_run builds one k-d tree per reference and reuses the CAM points' feet on the path:
-    # the profiles must be those of the separate calls
-    from controller.analysis.error_profiles import contour_error, deviation_profile
-    from controller.nearest import project, project_to_polyline
+def test_measure_run_is_its_local_measures_and_their_distances_are_the_global_ones():
+    # measure_run = the separate local measures (homes: the CAM points' global feet on the path,
+    # made non-decreasing); on this circle, which retraces nothing, every distance is the global
+    # one (the closing point s = 0 = 2πR is only placed at its own pass: sorted errors compared)
+    from controller.analysis.error_profiles import contour_error, deviation_profile, local_deviation
+    from controller.nearest import project, project_local, project_to_polyline
 
     run = run_on_circle()
     rng = np.random.default_rng(8)
@@ -117,14 +118,31 @@ def test_measure_run_shares_its_indices_without_changing_the_measures():
     theta = np.linspace(0.0, 2 * np.pi, 145)
     cam = Curve.from_points(on_circle(R_MM, theta * R_MM) + [0.0, 0.0, 0.001], np.arange(145))
     m = measure_run(run, path=path, cam=cam)
-    er = deviation_profile(path, cam)
+    home = np.maximum.accumulate(project(cam.pos_mm, path).s_mm)
+    er, on_path = local_deviation(path, cam.as_polyline(), home)
     contour = contour_error(run.act_mm, path, run.s_mm, run.line)
-    polyline_cam = Curve(cam.s_mm, cam.pos_mm, cam.segment_line, cam.vertex_line)
-    fwd = project_to_polyline(run.act_mm, polyline_cam)
-    back = project_to_polyline(cam.pos_mm, Curve.from_samples(run.s_mm, act, run.line),
-                               s_hint_mm=project(cam.pos_mm, path).s_mm, window_mm=5.0)
     for got, want in ((m.interpolation, er), (m.contour, contour)):
         for name in ("s_mm", "error_mm", "line", "ref_s_mm"):
             np.testing.assert_array_equal(getattr(got, name), getattr(want, name))
+    fwd = project_local(run.act_mm, cam.as_polyline(), np.interp(run.s_mm, home, cam.s_mm))
+    back = project_local(cam.pos_mm, Curve.from_samples(run.s_mm, act, run.line), on_path.s_mm)
     np.testing.assert_array_equal(np.sort(m.total.error_mm), np.sort(np.r_[fwd.distance_mm, back.distance_mm]))
     assert m.total.error_mm.size == run.t_s.size + cam.s_mm.size
+    # the global distances (k-d tree searches): the same, except at the closing point, where the
+    # path's other end is the other pass (samples within 0.1 mm of it left out)
+    length = 2 * np.pi * R_MM
+
+    def inner(profile_s, values):
+        keep = (profile_s > 0.1) & (profile_s < length - 0.1)
+        return np.sort(np.asarray(values)[keep])
+
+    glob_er = deviation_profile(path, cam.as_polyline())
+    np.testing.assert_allclose(inner(m.interpolation.s_mm, m.interpolation.error_mm),
+                               inner(glob_er.s_mm, glob_er.error_mm), rtol=0, atol=1e-12)
+    glob = project(run.act_mm, path)
+    keep = (run.s_mm > 0.1) & (run.s_mm < length - 0.1)
+    assert keep.sum() > 0.9 * keep.size
+    np.testing.assert_allclose(m.contour.error_mm[keep], glob.distance_mm[keep], rtol=0, atol=1e-12)
+    assert np.all(m.contour.error_mm >= glob.distance_mm - 1e-12)  # elsewhere: the own pass, farther
+    glob_fwd = project_to_polyline(run.act_mm, cam.as_polyline()).distance_mm
+    np.testing.assert_allclose(fwd.distance_mm[keep], glob_fwd[keep], rtol=0, atol=1e-12)

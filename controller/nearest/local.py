@@ -1,0 +1,79 @@
+"""Local nearest points: the nearest point of a reference near each query point's own place on it.
+
+A query point p often has a *home* on the reference, a parameter s_h where it belongs: the
+actual position of an IPO cycle belongs to the commanded s of that cycle, a CAM point to the
+end of its own block on the controller path.  The **local nearest point** of p is its nearest
+point among the segments of the reference whose parameter range meets [s_h − W, s_h + W], with
+a half-width derived per point from its own distance to its home:
+
+    W = LOCAL_REACH · R,    R = |p − c(s_h)|    (c: the reference polyline, LOCAL_REACH = 3)
+
+R is an upper bound of the distance of p to the reference (c(s_h) is one of its points), so the
+nearest point lies in the ball of radius R around p.  The window provably holds the global
+nearest point on every reference that does not come back near p by another pass: on a straight
+reference the foot is within R (in arc length) of the home, on an arc of radius >= 2R within
+2R, and at a corner that turns by up to 90° within 3R (home at distance a from the corner on the
+first leg, foot at y on the second: a <= x + R and x <= y <= R, so a + y <= 3R).  A pass that
+comes back later (a retraced line, the next turn of a repeated circle or a multi-turn arc, a
+hairpin) is outside the window and is not an answer: the local nearest point is "the same place
+on the path", which a global search cannot tell from another pass lying on top of it.
+
+The cost per point is that of the window's segments near p (a branch and bound on runs of
+segments, :func:`~controller.nearest.window.window_search`), so it does not grow with the number
+of passes: retraced paths cost per point what any other path does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.nearest.curve import Curve, Projection, as_points
+from controller.nearest.exact import project
+from controller.nearest.index import PolylineIndex
+from controller.nearest.segments import DEFAULT_BUDGET_PAIRS, norm2
+
+#: W / R, derived (module docstring): the window that holds the foot on a straight reference,
+#: an arc of radius >= 2R and a corner turning by up to 90°.
+LOCAL_REACH = 3.0
+
+
+def home_points(curve: Curve, s_home_mm: np.ndarray) -> np.ndarray:
+    """The points (N, 3) mm of the polyline ``curve`` at parameters ``s_home_mm`` (N,), clamped to
+    [s_0, s_end] (linear between vertices; at a repeated s, one of its vertices)."""
+    s = np.clip(np.asarray(s_home_mm, dtype=float).reshape(-1), curve.s_mm[0], curve.s_mm[-1])
+    out = np.empty((s.size, 3))
+    for c in range(3):
+        out[:, c] = np.interp(s, curve.s_mm, curve.pos_mm[:, c])
+    return out
+
+
+def local_window_mm(points_mm: np.ndarray, curve: Curve, s_home_mm: np.ndarray) -> np.ndarray:
+    """Half-width W = LOCAL_REACH · |p − c(s_h)| (N,) mm of the local search of each point
+    (module docstring); points (N, 3) mm, homes (N,) mm on ``curve``."""
+    p = as_points(points_mm)
+    return LOCAL_REACH * np.sqrt(norm2(p - home_points(curve, s_home_mm)))
+
+
+def project_local(points_mm: np.ndarray, reference: Curve | PolylineIndex, s_home_mm: np.ndarray, *,
+                  budget_pairs: int = DEFAULT_BUDGET_PAIRS) -> Projection:
+    """Local nearest points (module docstring) of points (N, 3) mm on ``reference`` around their
+    homes ``s_home_mm`` (N,) mm (on the reference's parameter).
+
+    Segment-exact among the window's segments on a polyline; on a reference with ``evaluate``
+    the window's nearest segment is refined by Newton steps on the exact curve
+    (:func:`~controller.nearest.exact.project_to_curve`, within ±1 sample of that segment).
+    Ties go to the lowest segment index.
+
+    Returns
+    -------
+    Projection
+    """
+    curve = reference.curve if isinstance(reference, PolylineIndex) else reference
+    p = as_points(points_mm)
+    s_home = np.asarray(s_home_mm, dtype=float).reshape(-1)
+    if s_home.size != len(p):
+        raise ValueError(f"project_local: s_home_mm must have N = {len(p)} entries, got {s_home.size}")
+    if curve.n_segments == 0:
+        raise ValueError("project_local: the reference needs at least 2 vertices")
+    return project(p, curve, s_hint_mm=s_home, window_mm=local_window_mm(p, curve, s_home),
+                   budget_pairs=budget_pairs)
