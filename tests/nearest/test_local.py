@@ -1,0 +1,125 @@
+"""Local nearest points (``project_local``): the global nearest point on paths that do not come back
+near themselves (a theorem, checked by hypothesis against brute force), the brute-force local
+definition on retraced paths, and the own pass where passes lie on top of each other."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from controller.nearest import LOCAL_REACH, Curve, local_window_mm, project_local, project_to_polyline
+from tests.nearest.test_property import brute_polyline
+
+
+def point_at(pts: np.ndarray, s: np.ndarray, s_mm: float) -> np.ndarray:
+    """The polyline point at parameter s_mm, found on its segment (independent of np.interp)."""
+    k = int(np.clip(np.searchsorted(s, s_mm, side="right") - 1, 0, len(s) - 2))
+    length = s[k + 1] - s[k]
+    t = 0.0 if length == 0.0 else (s_mm - s[k]) / length
+    return pts[k] + t * (pts[k + 1] - pts[k])
+
+
+def brute_local(q: np.ndarray, pts: np.ndarray, s_home: np.ndarray) -> np.ndarray:
+    """The local definition by brute force: nearest among the segments whose s range meets
+    [s_h − 3R, s_h + 3R], R = |q − c(s_h)|."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    out = np.empty(len(q))
+    for i in range(len(q)):
+        w = LOCAL_REACH * np.linalg.norm(q[i] - point_at(pts, s, s_home[i]))
+        ok = np.flatnonzero((s[1:] >= s_home[i] - w) & (s[:-1] <= s_home[i] + w))
+        out[i] = min(brute_polyline(q[i:i + 1], pts[k:k + 2])[0] for k in ok)
+    return out
+
+
+# a path whose every segment points within 45° of +x never comes back: the arc between two of its
+# points is at most √2 × their distance, and home and foot are within 2R, so the foot lies within
+# 2√2 R < 3R of arc length from the home: the local nearest point is the global one, for any R
+@st.composite
+def cone_paths(draw):
+    n = draw(st.integers(2, 40))
+    lengths = draw(st.lists(st.floats(0.01, 5.0), min_size=n - 1, max_size=n - 1))
+    polar = draw(st.lists(st.floats(0.0, np.pi / 4), min_size=n - 1, max_size=n - 1))
+    azimuth = draw(st.lists(st.floats(0.0, 2 * np.pi), min_size=n - 1, max_size=n - 1))
+    d = np.column_stack([np.cos(polar), np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth)])
+    return np.vstack([[0.0, 0.0, 0.0], np.cumsum(np.asarray(lengths)[:, None] * d, axis=0)])
+
+
+@settings(max_examples=200, deadline=None)
+@given(pts=cone_paths(), data=st.data())
+def test_local_equals_global_brute_force_on_paths_that_do_not_come_back(pts, data):
+    curve = Curve.from_points(pts)
+    m = data.draw(st.integers(1, 30))
+    home = np.asarray(data.draw(st.lists(st.floats(0.0, float(curve.s_mm[-1])), min_size=m, max_size=m)))
+    offset = np.asarray(data.draw(st.lists(st.tuples(*[st.floats(-10.0, 10.0)] * 3), min_size=m, max_size=m)))
+    q = np.array([point_at(pts, curve.s_mm, h) for h in home]) + offset
+    got = project_local(q, curve, home)
+    np.testing.assert_allclose(got.distance_mm, brute_polyline(q, pts), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(got.distance_mm, project_to_polyline(q, curve).distance_mm, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("turn_deg", [0.0, 30.0, 60.0, 89.0, 90.0])
+def test_a_corner_turning_by_up_to_90_degrees_keeps_the_global_foot(turn_deg):
+    # points all around a corner, homes anywhere on the first leg within 10 mm of the corner
+    turn = np.radians(turn_deg)
+    pts = np.array([[-20.0, 0.0, 0.0], [0.0, 0.0, 0.0], [20 * np.cos(turn), 20 * np.sin(turn), 0.0]])
+    curve = Curve.from_points(pts)
+    rng = np.random.default_rng(int(turn_deg))
+    home = rng.uniform(10.0, 20.0, 4000)
+    q = np.array([point_at(pts, curve.s_mm, h) for h in home]) + rng.uniform(-8.0, 8.0, (4000, 3))
+    np.testing.assert_allclose(project_local(q, curve, home).distance_mm, brute_polyline(q, pts), rtol=0,
+                               atol=1e-12)
+
+
+def test_the_window_is_three_times_the_distance_to_the_home_point():
+    pts = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]])
+    curve = Curve.from_points(pts)
+    q = np.array([[4.0, 3.0, 0.0], [2.0, 0.0, 0.0]])
+    np.testing.assert_allclose(local_window_mm(q, curve, np.array([0.0, 2.0])), [15.0, 0.0])
+
+
+@st.composite
+def retraced_paths(draw):
+    """Back-and-forth lines and repeated polygons (circles), slightly perturbed."""
+    passes = draw(st.integers(2, 12))
+    kind = draw(st.sampled_from(["back_and_forth", "circle"]))
+    if kind == "back_and_forth":
+        base = np.array([[0.0, 0.0, 0.0], [draw(st.floats(0.5, 20.0)), 0.0, 0.0]])
+        pts = np.vstack([base[i % 2] for i in range(passes + 1)])
+    else:
+        k = draw(st.integers(3, 24))
+        r = draw(st.floats(0.5, 20.0))
+        phi = np.linspace(0.0, 2 * np.pi * passes, k * passes + 1)
+        pts = np.column_stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(phi)])
+    noise = draw(st.floats(0.0, 0.01))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    return pts + rng.uniform(-noise, noise, pts.shape)
+
+
+@settings(max_examples=150, deadline=None)
+@given(pts=retraced_paths(), data=st.data())
+def test_local_equals_the_brute_force_local_definition_on_retraced_paths(pts, data):
+    curve = Curve.from_points(pts)
+    m = data.draw(st.integers(1, 30))
+    home = np.asarray(data.draw(st.lists(st.floats(0.0, float(curve.s_mm[-1])), min_size=m, max_size=m)))
+    offset = np.asarray(data.draw(st.lists(st.tuples(*[st.floats(-2.0, 2.0)] * 3), min_size=m, max_size=m)))
+    q = np.array([point_at(pts, curve.s_mm, h) for h in home]) + offset
+    got = project_local(q, curve, home)
+    np.testing.assert_allclose(got.distance_mm, brute_local(q, pts, home), rtol=0, atol=1e-9)
+    # never nearer than the global nearest point
+    assert np.all(got.distance_mm >= brute_polyline(q, pts) - 1e-12)
+
+
+def test_each_point_is_measured_against_its_own_pass():
+    # 40 passes of a 10 mm line, pass k at y = 0.01 k mm, alternating direction: a point
+    # 0.008 mm beside pass 20 (its home) is 0.008 mm from its own pass, 0.002 mm from pass 21
+    pts = np.vstack([[[0.0, 0.01 * k, 0.0], [10.0, 0.01 * k, 0.0]][::1 if k % 2 == 0 else -1] for k in range(40)])
+    curve = Curve.from_points(pts)
+    k = 20
+    s_home = curve.s_mm[2 * k] + 5.0  # the middle of pass 20 (its 2k-th vertex starts it)
+    q = np.array([[5.0, 0.01 * k + 0.003, 0.0], [5.0, 0.01 * k + 0.008, 0.0]])
+    got = project_local(q, curve, np.full(2, s_home))
+    np.testing.assert_allclose(got.distance_mm, [0.003, 0.008], atol=1e-12)
+    np.testing.assert_allclose(project_to_polyline(q, curve).distance_mm, [0.003, 0.002], atol=1e-12)
+    assert np.all(np.abs(got.s_mm - s_home) < 0.1)
