@@ -32,7 +32,7 @@ from controller.analysis.slowdown import Slowdown, slowdown
 from controller.analysis.surface import (
     CurvatureContinuity, SurfaceProxies, curvature_continuity, surface_proxies,
 )
-from controller.nearest import Curve, Projection, project, project_local
+from controller.nearest import Curve, Projection, ordered_homes, project_local
 
 
 
@@ -179,8 +179,9 @@ def measure_run(run: RunArrays, *, path: Curve | None = None, cam: Curve | None 
         :func:`~controller.analysis.surface.curvature_continuity` (``tangent`` may be None).
     cam_s_mm : ndarray, shape (K,), optional
         The commanded path's s at each CAM vertex (the end of its block: where the controller
-        passes the programmed point), mm, non-decreasing: the CAM points' homes.  Default: their
-        global nearest points on ``path`` (else on the set-point polyline), made non-decreasing.
+        passes the programmed point), mm, non-decreasing: the CAM points' homes.  Default:
+        :func:`controller.nearest.ordered_homes` on ``path`` (else on the set-point polyline):
+        their global nearest points where those follow the path's order, interpolated between.
     contour_window_mm : float, optional
         Search the commanded path within ± this of the commanded s instead of the local window.
 
@@ -192,7 +193,7 @@ def measure_run(run: RunArrays, *, path: Curve | None = None, cam: Curve | None 
     cam_line = cam.as_polyline() if cam is not None else None
     if cam is not None and cam_s_mm is None and (path is not None or has_act):
         on = path if path is not None else Curve.from_samples(run.s_mm, run.pos_mm, run.line)
-        cam_s_mm = np.maximum.accumulate(project(cam.pos_mm, on).s_mm)
+        cam_s_mm = ordered_homes(cam.pos_mm, on)
     er = cam_on_path = None
     if path is not None and cam is not None:
         er, cam_on_path = local_deviation(path, cam_line, cam_s_mm)

@@ -26,8 +26,8 @@ place: the measures of a run, whose cost does not grow when the path retraces it
 from controller.nearest.curve import Curve, Projection
 from controller.nearest.exact import project, project_to_curve
 from controller.nearest.index import PolylineIndex
-from controller.nearest.local import LOCAL_REACH, home_points, local_window_mm, project_local
+from controller.nearest.local import LOCAL_REACH, home_points, local_window_mm, ordered_homes, project_local
 from controller.nearest.polyline import project_to_polyline, segment_guess
 
-__all__ = ["LOCAL_REACH", "Curve", "PolylineIndex", "Projection", "home_points", "local_window_mm", "project",
-           "project_local", "project_to_curve", "project_to_polyline", "segment_guess"]
+__all__ = ["LOCAL_REACH", "Curve", "PolylineIndex", "Projection", "home_points", "local_window_mm", "ordered_homes",
+           "project", "project_local", "project_to_curve", "project_to_polyline", "segment_guess"]

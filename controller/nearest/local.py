@@ -25,6 +25,8 @@ of passes: retraced paths cost per point what any other path does.
 
 from __future__ import annotations
 
+from bisect import bisect_right
+
 import numpy as np
 
 from controller.nearest.curve import Curve, Projection, as_points
@@ -77,3 +79,40 @@ def project_local(points_mm: np.ndarray, reference: Curve | PolylineIndex, s_hom
         raise ValueError("project_local: the reference needs at least 2 vertices")
     return project(p, curve, s_hint_mm=s_home, window_mm=local_window_mm(p, curve, s_home),
                    budget_pairs=budget_pairs)
+
+
+def ordered_homes(points_mm: np.ndarray, reference: Curve | PolylineIndex) -> np.ndarray:
+    """Homes (K,) mm on ``reference`` for points (K, 3) mm given in path order, when nobody says
+    where the reference passes them (e.g. a CAM polyline read from a file).
+
+    Each point's global nearest point gives its parameter s_k; the longest non-decreasing
+    subsequence of the s_k is kept (points on the order of the path), and every other point (one
+    nearer to another pass than to its own) gets its home by linear interpolation, in point
+    index, between the kept points before and after it (the first kept point's s before the
+    first, the last one's after the last).  The result is non-decreasing.
+    """
+    s = project(points_mm, reference).s_mm
+    keep = _longest_non_decreasing(s)
+    return np.interp(np.arange(s.size, dtype=float), keep.astype(float), s[keep])
+
+
+def _longest_non_decreasing(x: np.ndarray) -> np.ndarray:
+    """Indices (ascending) of a longest non-decreasing subsequence of x (K,) (patience sorting,
+    O(K log K); among equally long ones, the one ending on the smallest values)."""
+    tails: list[float] = []  # smallest tail value of a subsequence of each length
+    tail_index: list[int] = []
+    before = np.empty(x.size, np.int64)
+    for i, v in enumerate(x.tolist()):
+        k = bisect_right(tails, v)
+        before[i] = tail_index[k - 1] if k else -1
+        if k == len(tails):
+            tails.append(v)
+            tail_index.append(i)
+        else:
+            tails[k], tail_index[k] = v, i
+    out = []
+    i = tail_index[-1] if tail_index else -1
+    while i >= 0:
+        out.append(i)
+        i = int(before[i])
+    return np.asarray(out[::-1], dtype=np.int64)

@@ -123,3 +123,31 @@ def test_each_point_is_measured_against_its_own_pass():
     np.testing.assert_allclose(got.distance_mm, [0.003, 0.008], atol=1e-12)
     np.testing.assert_allclose(project_to_polyline(q, curve).distance_mm, [0.003, 0.002], atol=1e-12)
     assert np.all(np.abs(got.s_mm - s_home) < 0.1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.lists(st.integers(0, 6), min_size=0, max_size=25))
+def test_longest_non_decreasing_subsequence_equals_dynamic_programming(x):
+    from controller.nearest.local import _longest_non_decreasing
+
+    x = np.asarray(x, dtype=float)
+    got = _longest_non_decreasing(x)
+    assert np.all(np.diff(got) > 0) and np.all(np.diff(x[got]) >= 0)
+    best = [1] * x.size  # O(K²) dynamic programming: longest ending at each index
+    for i in range(x.size):
+        for j in range(i):
+            if x[j] <= x[i]:
+                best[i] = max(best[i], best[j] + 1)
+    assert got.size == max(best, default=0)
+
+
+def test_ordered_homes_follow_the_path_where_a_point_is_nearer_to_another_pass():
+    # an out-and-back path along x with the return 0.05 mm above; the CAM points of the way out,
+    # in order, but the third lies 0.04 mm up: nearer to the way back than to its own pass
+    from controller.nearest import ordered_homes
+
+    path = Curve.from_points(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 0.05, 0.0], [0.0, 0.05, 0.0]]))
+    cam = np.array([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.04, 0.0], [4.0, 0.0, 0.0], [5.0, 0.0, 0.0]])
+    home = ordered_homes(cam, path)
+    np.testing.assert_allclose(home, [1.0, 2.0, 3.0, 4.0, 5.0], atol=1e-12)
+    np.testing.assert_allclose(project_local(cam, path, home).distance_mm, [0, 0, 0.04, 0, 0], atol=1e-12)
