@@ -5,6 +5,16 @@ their NC lines), then summarised by :meth:`ErrorProfile.stats` into a frozen :cl
 (max, RMS, 95th percentile, worst zones).  Distances come from :mod:`controller.nearest`
 (segment-exact on polylines, Newton-refined on smooth curves).
 
+Global and local distances: :func:`deviation_profile`, :func:`compensation_change` and
+:func:`total_error` take the distance to the whole reference (a k-d tree search); the measures
+of a run (:func:`contour_error`, :func:`local_deviation`, the run's total error in
+:func:`controller.analysis.measure.measure_run`) take the **local** one
+(:func:`controller.nearest.project_local`): the nearest point within ± 3 R of arc length of the
+query's own place on the reference, R its distance to the reference point there.  The two are
+equal unless the reference comes back near the query by another pass (a retrace, a plunge and
+its retract, the next turn of a circle), where the local one measures against the query's own
+pass and its cost does not grow with the number of passes.
+
 Definitions
 -----------
 ``Er``, interpolation error (the paper's Fig. 2a): deviation between the CAM polyline (the
@@ -25,8 +35,8 @@ its foot on the path), so its max is the symmetric (Hausdorff) distance of the t
 path and the compensated one, along the original path's s (so its zones sit where the Er zones of
 the original program are).
 
-Contour error of the drives: distance of each actual position to the commanded path, along the
-commanded s of the same IPO cycle.  Not the time-aligned difference: a lag along the path is not
+Contour error of the drives: (local) distance of each actual position to the commanded path,
+along the commanded s of the same IPO cycle.  Not the time-aligned difference: a lag along the path is not
 a contour error.  **Following error**: cmd − act at the same time, per axis (max |·| and RMS).
 
 Total error: distance of each actual tool position to the CAM polyline (two-way as for Er), i.e.

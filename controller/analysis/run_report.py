@@ -311,7 +311,10 @@ class RunReport:
     Contour error, two measures:
 
     * ``max/rms/p95_contour_error_mm``: the exact distance of the actual position to the
-      commanded path, over the exactly measured samples: every IPO cycle up to
+      commanded path near its own place on it (within ± 3 R of arc length of the commanded s,
+      R its distance to the path point there: the global distance unless the path comes back
+      near the tool by another pass, :func:`controller.nearest.project_local`; Er and the total
+      error likewise), over the exactly measured samples: every IPO cycle up to
       ``MAX_EXACT_SAMPLES`` cycles, every ``exact_measure_stride``-th (and the last) above;
       ``exact_measure_stride`` is 1 when every cycle is measured.
     * ``max/rms_contour_error_first_order_mm``: the part of the following error normal to the
