@@ -7,7 +7,8 @@ Two steps, so the ~25 s simulation runs once:
 
 ``--prepare`` runs :func:`controller.simulate.simulate` on PROGRAM (default: the corpus'
 ``linuxcnc/stellabee1.ngc``) with ``measure_run`` intercepted, and stores what it receives — the
-``RunArrays`` fields, the path ``Curve`` samples, the CAM points and lines, the curvature tuple —
+``RunArrays`` fields, the path ``Curve`` samples, the CAM points, lines and homes on the path, the
+curvature tuple —
 in ``/tmp/vcnc_bench_measures/inputs.npz``.  The timing step loads them, rebuilds the controller
 path from the program for the curve's ``evaluate`` (~3 s, checked against the stored samples),
 times ``measure_run`` alone (best of ``--repeats``; CPU = ``time.process_time``, which counts
@@ -68,6 +69,8 @@ def prepare(program: FilePath) -> None:
     for prefix, curve in (("path", path_curve), ("cam", cam)):
         for name in ("s_mm", "pos_mm", "segment_line", "vertex_line"):
             data[f"{prefix}_{name}"] = getattr(curve, name)
+    if kw.get("cam_s_mm") is not None:
+        data["cam_home_s_mm"] = kw["cam_s_mm"]
     s_c, k_c, block_c, line_c, tan_c = kw["curvature"]
     data.update(curv_s=s_c, curv_k=k_c, curv_block=block_c, curv_line=line_c, curv_tan=tan_c)
     data["program"] = np.array(str(FilePath(program).resolve()))
@@ -79,7 +82,8 @@ def prepare(program: FilePath) -> None:
 
 
 def load():
-    """(run, path Curve with evaluate, CAM Curve, curvature tuple) from ``--prepare``'s file."""
+    """(run, path Curve with evaluate, CAM Curve, curvature tuple, the CAM points' homes on the
+    path (K,) mm or None) from ``--prepare``'s file."""
     from controller.analysis import Curve, RunArrays
     from controller.nc import read_program
     from controller.path import PathSettings, build_path
@@ -102,7 +106,7 @@ def load():
                  f"run --prepare again")
     cam = Curve(z["cam_s_mm"], z["cam_pos_mm"], z["cam_segment_line"], z["cam_vertex_line"])
     curvature = (z["curv_s"], z["curv_k"], z["curv_block"], z["curv_line"], z["curv_tan"])
-    return run, path, cam, curvature
+    return run, path, cam, curvature, (z["cam_home_s_mm"] if "cam_home_s_mm" in z else None)
 
 
 def baseline_measure_run(rev: str):
@@ -200,7 +204,7 @@ def main() -> None:
         return
     from controller.analysis.measure import measure_run
 
-    run, path, cam, curvature = load()
+    run, path, cam, curvature, cam_s = load()
     print(f"measure_run inputs: {run.t_s.size} IPO samples, {path.s_mm.size} path samples, "
           f"{cam.s_mm.size} CAM points")
     ok = True
@@ -209,7 +213,7 @@ def main() -> None:
         base_run = baseline_measure_run(args.baseline)
         cpu, wall, base = timed(lambda: base_run(run, path=path, cam=cam, curvature=curvature), args.repeats)
         report(f"measure_run at {args.baseline}", cpu, wall, base, args.repeats)
-    call = lambda: measure_run(run, path=path, cam=cam, curvature=curvature)  # noqa: E731
+    call = lambda: measure_run(run, path=path, cam=cam, curvature=curvature, cam_s_mm=cam_s)  # noqa: E731
     if args.profile:
         import cProfile
         import pstats

@@ -22,8 +22,8 @@ def point_at(pts: np.ndarray, s: np.ndarray, s_mm: float) -> np.ndarray:
 
 
 def brute_local(q: np.ndarray, pts: np.ndarray, s_home: np.ndarray) -> np.ndarray:
-    """The local definition by brute force: nearest among the segments whose s range meets
-    [s_h − 3R, s_h + 3R], R = |q − c(s_h)|."""
+    """The local definition on a polyline by brute force: nearest among the segments whose s
+    range meets [s_h − W, s_h + W], W = 3R, R = |q − c(s_h)|."""
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     out = np.empty(len(q))
     for i in range(len(q)):
@@ -72,11 +72,14 @@ def test_a_corner_turning_by_up_to_90_degrees_keeps_the_global_foot(turn_deg):
                                atol=1e-12)
 
 
-def test_the_window_is_three_times_the_distance_to_the_home_point():
-    pts = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]])
-    curve = Curve.from_points(pts)
-    q = np.array([[4.0, 3.0, 0.0], [2.0, 0.0, 0.0]])
-    np.testing.assert_allclose(local_window_mm(q, curve, np.array([0.0, 2.0])), [15.0, 0.0])
+def test_the_window_is_three_times_the_distance_to_the_home_point_plus_a_sample_on_exact_curves():
+    pts = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 2.0, 0.0]])
+    q = np.array([[4.0, 3.0, 0.0], [2.0, 0.0, 0.0], [10.0, 1.0, 0.0]])
+    home = np.array([0.0, 2.0, 11.0])
+    np.testing.assert_allclose(local_window_mm(q, Curve.from_points(pts), home), [15.0, 0.0, 0.0])
+    # the same vertices as samples of an exact curve: + the length of the sample segment of the home
+    on_curve = Curve.from_samples(Curve.from_points(pts).s_mm, pts, evaluate=lambda s: np.zeros((len(s), 3)))
+    np.testing.assert_allclose(local_window_mm(q, on_curve, home), [25.0, 10.0, 2.0])
 
 
 @st.composite
