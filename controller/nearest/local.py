@@ -6,13 +6,14 @@ end of its own block on the controller path.  The **local nearest point** of p i
 point among the segments of the reference whose parameter range meets [s_h − W, s_h + W], with
 a half-width derived per point from its own distance to its home:
 
-    W = LOCAL_REACH · R + h,    R = |p − c(s_h)|    (c: the reference polyline, LOCAL_REACH = 3)
+    W = max(LOCAL_REACH · R, s_h − s_k, s_{k+1} − s_h),    R = |p − c(s_h)|
 
-h = 0 on a polyline reference (the polyline is the reference).  On a reference with an exact
-curve (``evaluate``: the polyline only samples it) h is the length of the sample segment that
-holds s_h, so the window always holds the segments on either side of it: a feature shorter than
-a sample (a micron-sized hairpin of the CAM data) is never cut by the window's end, and the
-Newton refinement on the exact curve starts from the segment the global search would start from.
+(c: the reference polyline, LOCAL_REACH = 3, [s_k, s_{k+1}] the segment holding s_h), so the
+window holds at least that segment and the segments before and after it: a corner of the
+reference at either end of the home segment is judged with both its legs whatever its angle, and
+on a dense sample of an exact curve a feature shorter than a sample (a micron-sized hairpin of
+the CAM data) is never cut by the window's end (the Newton refinement starts from the segment
+the global search would start from).
 
 R is an upper bound of the distance of p to the reference (c(s_h) is one of its points), so the
 nearest point lies in the ball of radius R around p.  The window provably holds the global
@@ -23,7 +24,7 @@ first leg, foot at y on the second: a <= x + R and x <= y <= R, so a + y <= 3R).
 comes back later (a retraced line, the next turn of a repeated circle or a multi-turn arc, a
 hairpin) is outside the window and is not an answer: the local nearest point is "the same place
 on the path", which a global search cannot tell from another pass lying on top of it (only the
-passes within h of the home, at most the neighbouring segments, remain candidates).
+segments next to the home segment remain candidates).
 
 The cost per point is that of the window's segments near p (a branch and bound on runs of
 segments, :func:`~controller.nearest.window.window_search`), so it does not grow with the number
@@ -57,15 +58,15 @@ def home_points(curve: Curve, s_home_mm: np.ndarray) -> np.ndarray:
 
 
 def local_window_mm(points_mm: np.ndarray, curve: Curve, s_home_mm: np.ndarray) -> np.ndarray:
-    """Half-width W = LOCAL_REACH · |p − c(s_h)| + h (N,) mm of the local search of each point
-    (module docstring; h: the length of the segment holding s_h if ``curve`` has ``evaluate``,
-    else 0); points (N, 3) mm, homes (N,) mm on ``curve``."""
+    """Half-width W = max(LOCAL_REACH · |p − c(s_h)|, s_h − s_k, s_{k+1} − s_h) (N,) mm of the local
+    search of each point (module docstring; [s_k, s_{k+1}] the segment holding s_h); points
+    (N, 3) mm, homes (N,) mm on ``curve``."""
     p = as_points(points_mm)
     s = curve.s_mm
-    k = np.clip(np.searchsorted(s, np.asarray(s_home_mm, dtype=float).reshape(-1), side="right") - 1,
-                0, max(s.size - 2, 0))
-    h = s[np.minimum(k + 1, s.size - 1)] - s[k] if curve.evaluate is not None else 0.0
-    return LOCAL_REACH * np.sqrt(norm2(p - home_points(curve, s_home_mm))) + h
+    s_home = np.clip(np.asarray(s_home_mm, dtype=float).reshape(-1), s[0], s[-1])
+    k = np.clip(np.searchsorted(s, s_home, side="right") - 1, 0, max(s.size - 2, 0))
+    neighbours = np.maximum(s_home - s[k], s[np.minimum(k + 1, s.size - 1)] - s_home)
+    return np.maximum(LOCAL_REACH * np.sqrt(norm2(p - home_points(curve, s_home))), neighbours)
 
 
 def project_local(points_mm: np.ndarray, reference: Curve | PolylineIndex, s_home_mm: np.ndarray, *,

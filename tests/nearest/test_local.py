@@ -22,13 +22,15 @@ def point_at(pts: np.ndarray, s: np.ndarray, s_mm: float) -> np.ndarray:
 
 
 def brute_local(q: np.ndarray, pts: np.ndarray, s_home: np.ndarray) -> np.ndarray:
-    """The local definition on a polyline by brute force: nearest among the segments whose s
-    range meets [s_h − W, s_h + W], W = 3R, R = |q − c(s_h)|."""
+    """The local definition by brute force: nearest among the segments whose s range meets
+    [s_h − 3R, s_h + 3R], R = |q − c(s_h)|, and the segment holding s_h and its two neighbours."""
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     out = np.empty(len(q))
     for i in range(len(q)):
         w = LOCAL_REACH * np.linalg.norm(q[i] - point_at(pts, s, s_home[i]))
-        ok = np.flatnonzero((s[1:] >= s_home[i] - w) & (s[:-1] <= s_home[i] + w))
+        k = int(np.clip(np.searchsorted(s, s_home[i], side="right") - 1, 0, len(s) - 2))
+        index = np.arange(len(s) - 1)
+        ok = np.flatnonzero(((s[1:] >= s_home[i] - w) & (s[:-1] <= s_home[i] + w)) | (np.abs(index - k) <= 1))
         out[i] = min(brute_polyline(q[i:i + 1], pts[k:k + 2])[0] for k in ok)
     return out
 
@@ -72,14 +74,23 @@ def test_a_corner_turning_by_up_to_90_degrees_keeps_the_global_foot(turn_deg):
                                atol=1e-12)
 
 
-def test_the_window_is_three_times_the_distance_to_the_home_point_plus_a_sample_on_exact_curves():
+def test_the_window_is_three_times_the_distance_to_the_home_point_and_holds_the_neighbours():
     pts = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 2.0, 0.0]])
     q = np.array([[4.0, 3.0, 0.0], [2.0, 0.0, 0.0], [10.0, 1.0, 0.0]])
-    home = np.array([0.0, 2.0, 11.0])
-    np.testing.assert_allclose(local_window_mm(q, Curve.from_points(pts), home), [15.0, 0.0, 0.0])
-    # the same vertices as samples of an exact curve: + the length of the sample segment of the home
-    on_curve = Curve.from_samples(Curve.from_points(pts).s_mm, pts, evaluate=lambda s: np.zeros((len(s), 3)))
-    np.testing.assert_allclose(local_window_mm(q, on_curve, home), [25.0, 10.0, 2.0])
+    np.testing.assert_allclose(local_window_mm(q, Curve.from_points(pts), np.array([0.0, 2.0, 11.0])),
+                               [15.0, 8.0, 1.0])
+
+
+@pytest.mark.parametrize("turn_deg", [120.0, 150.0, 179.0])
+def test_a_sharp_corner_at_the_end_of_the_home_segment_is_judged_with_both_legs(turn_deg):
+    turn = np.radians(turn_deg)
+    pts = np.array([[-20.0, 0.0, 0.0], [0.0, 0.0, 0.0], [20 * np.cos(turn), 20 * np.sin(turn), 0.0]])
+    curve = Curve.from_points(pts)
+    rng = np.random.default_rng(int(turn_deg))
+    home = rng.uniform(0.0, 40.0, 2000)
+    q = np.array([point_at(pts, curve.s_mm, h) for h in home]) + rng.uniform(-3.0, 3.0, (2000, 3))
+    np.testing.assert_allclose(project_local(q, curve, home).distance_mm, brute_polyline(q, pts), rtol=0,
+                               atol=1e-12)
 
 
 @st.composite
