@@ -5,10 +5,10 @@ their NC lines), then summarised by :meth:`ErrorProfile.stats` into a frozen :cl
 (max, RMS, 95th percentile, worst zones).  Distances come from :mod:`controller.nearest`
 (segment-exact on polylines, Newton-refined on smooth curves).
 
-Global and local distances: :func:`deviation_profile`, :func:`compensation_change` and
-:func:`total_error` take the distance to the whole reference (a k-d tree search); the measures
-of a run (:func:`contour_error`, :func:`local_deviation`, the run's total error in
-:func:`controller.analysis.measure.measure_run`) take the **local** one
+Global and local distances: :func:`deviation_profile` and :func:`total_error` take the distance
+to the whole reference (a k-d tree search); the measures of a run (:func:`contour_error`,
+:func:`local_deviation`, the run's total error in :func:`controller.analysis.measure.measure_run`)
+and ``E`` (:func:`compensation_change`) take the **local** one
 (:func:`controller.nearest.project_local`): the nearest point within ± 3 R of arc length of the
 query's own place on the reference, R its distance to the reference point there.  The two are
 equal unless the reference comes back near the query by another pass (a retrace, a plunge and
@@ -322,8 +322,19 @@ def local_deviation(curve: Curve, reference: Curve, reference_s_on_curve_mm: np.
 
 
 def compensation_change(original: Curve, compensated: Curve) -> ErrorProfile:
-    """``E``: original controller path vs the compensated one, two-way, along the original's s."""
-    return deviation_profile(original, compensated)
+    """``E``: original controller path vs the compensated one, two-way, along the original's s, by
+    local nearest points (:func:`local_deviation`).
+
+    The homes are proportional arc length: a vertex at s on one path is searched on the other
+    around s · L_other / L_own (the compensated path is the original moved by microns, so the
+    two arc lengths run together).  Where the homes drift apart, R (the distance to the home
+    point) grows with the drift and the window (3 R) with it.  Two paths that do not come back
+    near themselves give the global two-way deviation; retraced ones are compared pass by pass,
+    in time proportional to their samples.
+    """
+    scale = (original.s_mm[-1] - original.s_mm[0]) / max(compensated.s_mm[-1] - compensated.s_mm[0], 1e-300)
+    home = original.s_mm[0] + (compensated.s_mm - compensated.s_mm[0]) * scale
+    return local_deviation(original, compensated, home)[0]
 
 
 def contour_error(act_mm: np.ndarray, commanded: Curve, s_cmd_mm: np.ndarray, line: np.ndarray, *,

@@ -153,3 +153,19 @@ def test_merge_profiles_sorts_the_parts_by_s_stably():
     np.testing.assert_array_equal(merged.line, [1, 8, 2, 7, 3])
     np.testing.assert_array_equal(merged.ref_s_mm, [0.0, 8.0, 2.0, 9.0, 4.0])
     assert merged.line.dtype == np.int64 and not merged.error_mm.flags.writeable
+
+
+def test_compensation_change_is_local_on_retraced_paths_and_global_elsewhere():
+    # 200 passes of a 10 mm line, the "compensated" one 2 µm above: E is 2 µm everywhere (each
+    # pass against its own), and on a path that does not retrace E is the global deviation
+    x = np.linspace(0.0, 10.0, 201)
+    one = np.column_stack([x, np.zeros_like(x), np.zeros_like(x)])
+    passes = np.vstack([one if k % 2 == 0 else one[::-1] for k in range(200)])
+    original = Curve.from_points(passes)
+    moved = Curve.from_points(passes + [0.0, 0.002, 0.0])
+    e = compensation_change(original, moved)
+    np.testing.assert_allclose(e.error_mm, 0.002, atol=1e-12)
+    wavy = np.column_stack([x, 0.3 * np.sin(x), np.zeros_like(x)])
+    a, b = Curve.from_points(wavy), Curve.from_points(wavy * [1.0, 1.01, 1.0] + [0.0, 0.001, 0.0])
+    np.testing.assert_allclose(np.sort(compensation_change(a, b).error_mm), np.sort(deviation_profile(a, b).error_mm),
+                               rtol=0, atol=1e-12)
