@@ -31,8 +31,8 @@ path stage's refined maxima and zones from the same engine).  It is taken **both
 The profile merges both sets of samples along the controller path's s (a CAM point is placed at
 its foot on the path), so its max is the symmetric (Hausdorff) distance of the two curves.
 
-``E``, compensation change (Fig. 2b): the same two-way deviation between the original controller
-path and the compensated one, along the original path's s (so its zones sit where the Er zones of
+``E``, compensation change (Fig. 2b): the same two-way (local) deviation between the original
+controller path and the compensated one, along the original path's s (so its zones sit where the Er zones of
 the original program are).
 
 Contour error of the drives: (local) distance of each actual position to the commanded path,
