@@ -92,7 +92,7 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
     jt = path.joint_table
     stops = [e.s_mm for e in path.events]
     knee_s, knee_in, knee_out = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
-    knee_line = np.zeros(0, dtype=np.int64)
+    knee_line, knee_dk = np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     jumps, jump_dk = np.zeros(0), np.zeros((0, 3))
     if jt.s_mm.size:
         stop_mask = jt.exact_stop | jt.motion_change | jt.has_event
@@ -100,6 +100,7 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
         knee_mask = ~jt.tangent_continuous & ~stop_mask
         knee_s = jt.s_mm[knee_mask]
         knee_in, knee_out = jt.tangent_in[knee_mask], jt.tangent_out[knee_mask]
+        knee_dk = jt.curvature_out[knee_mask] - jt.curvature_in[knee_mask]
         if knee_s.size:
             knee_line = path.line_at(knee_s)
         # at tangent joints, take the larger curvature of the two sides
@@ -121,6 +122,7 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
         s_mm=s, tangent=tan, curvature=curv, dcurvature=dcurv, feed_mm_s=feed, line=path.block_line[block],
         block=block, block_end_s_mm=ends, stop_s_mm=stops_arr, knee_s_mm=knee_s,
         knee_dir_in=np.asarray(knee_in, float).reshape(-1, 3), knee_dir_out=np.asarray(knee_out, float).reshape(-1, 3),
-        knee_line=np.asarray(knee_line, np.int64), position_mm=pos, jump_s_mm=jumps, jump_dk=jump_dk,
+        knee_line=np.asarray(knee_line, np.int64), knee_dk=np.asarray(knee_dk, float).reshape(-1, 3),
+        position_mm=pos, jump_s_mm=jumps, jump_dk=jump_dk,
         arc_id=arc_id,
     )

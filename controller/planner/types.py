@@ -67,6 +67,10 @@ class PathSamples:
         Unit tangent before and after each knee.
     knee_line : ndarray of int, shape (J,)
         NC line of the block that starts at each knee.
+    knee_dk : ndarray, shape (J, 3), optional
+        The jump of the curvature vector at each knee, K_out − K_in, 1/mm (default: none, e.g.
+        between two lines); an arc meeting a line at a corner steps the centripetal
+        acceleration v²·K_i there as well as the velocity (``velocity_limit.apply_knee_caps``).
     jump_s_mm : ndarray, shape (H,)
         s of tangent joints where the curvature jumps (line → arc, arc → arc of another radius).
     jump_dk : ndarray, shape (H, 3)
@@ -98,6 +102,7 @@ class PathSamples:
     jump_s_mm: np.ndarray = field(default_factory=lambda: np.zeros(0))
     jump_dk: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     arc_id: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    knee_dk: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     block_end_index: np.ndarray = field(init=False, repr=False)
     stop_index: np.ndarray = field(init=False, repr=False)
     knee_index: np.ndarray = field(init=False, repr=False)
@@ -127,6 +132,8 @@ class PathSamples:
         _as_array(self, "knee_dir_in", self.knee_dir_in, float, (j, N_AXES))
         _as_array(self, "knee_dir_out", self.knee_dir_out, float, (j, N_AXES))
         _as_array(self, "knee_line", self.knee_line, np.int64, (j,))
+        dk = np.zeros((j, N_AXES)) if np.size(self.knee_dk) == 0 else self.knee_dk
+        _as_array(self, "knee_dk", dk, float, (j, N_AXES))
         if self.position_mm is not None:
             _as_array(self, "position_mm", self.position_mm, float, (n, N_AXES))
         h = _as_array(self, "jump_s_mm", self.jump_s_mm, float, (-1,)).size

@@ -22,7 +22,8 @@ curvature terms (v²·K_i; 3·v·s̈·K_i + v³·Q_i) is ``PlannerLimits.accel_s
 The other caps: the programmed feed (a block-boundary sample takes the lower feed of its two
 blocks), axis velocity v <= vmax_i/|T_i|, the IPO chord error v <= sqrt(8·tol/|K|)/T_ipo, the
 knee rule at non-tangent joints v·|T_out,i - T_in,i| <= f·a_i·T_ipo (MD32310), in SOFT the
-knee jerk v·|T_out,i - T_in,i| <= J_trans,i·T_ipo² and the transition jerk at curvature jumps
+knee jerk (the velocity jump v·|ΔT_i| and the centripetal step v²·|ΔK_i| of a knee within
+J_trans,i in the set-points' third differences, ``knee_jerk_cap``) and the transition jerk at curvature jumps
 v²·|K_out,i - K_in,i| <= J_trans,i·T_ipo (MD32432), zero at stops and at both ends, and the
 look-ahead cap (``lookahead.py``).  An arc (G2/G3) runs at one speed: its caps are replaced by
 their minimum over the arc.
@@ -224,14 +225,44 @@ def _joint_cap(idx: np.ndarray, ratio: np.ndarray, v: np.ndarray, reason: np.nda
     axis[idx[hit]] = ax[hit]
 
 
+def knee_jerk_cap(dt_abs: np.ndarray, dk_abs: np.ndarray, jerk_mm_s3: np.ndarray, ipo_cycle_s: float) -> np.ndarray:
+    """Largest speed v (same shape, mm/s) at a knee whose set-point jerk stays within
+    ``jerk_mm_s3`` on an axis whose tangent jumps by ``dt_abs`` = |ΔT_i| and whose curvature
+    jumps by ``dk_abs`` = |ΔK_i| (1/mm) there, with the IPO cycle T.
+
+    At the knee the axis velocity jumps by Δv = v·ΔT_i and the axis acceleration by
+    Δa = v²·ΔK_i (the path acceleration is zero at a speed minimum).  Their backward third
+    differences (module docstring) are, with φ in (0, 1] the knee's place in its IPO cycle,
+    Δv/T²·(φ, 1 − 2φ, φ − 1) and Δa/(2T)·(φ², 1 + 2φ − 2φ², (1 − φ)²).  In u = 1 − 2φ the
+    middle one is u·Δv/T² + (3 − u²)/4·Δa/T, and u takes either sign, so the largest jerk is,
+    with A = |Δv|/T² and B = |Δa|/T,
+
+        F = A + B/2                 if B <= 2A   (at u = ±1, the knee on a set-point)
+        F = A²/B + 3B/4             otherwise    (at u = 2A/B)
+
+    which is also above the other two differences (at most A + B/2).  F grows with v, so
+    F(v) = J has one root: the quadratic A + B/2 = J in the first case, else
+    A²/B + 3B/4 = J (A²/B = v²·a²/b with a = |ΔT_i|/T², b = |ΔK_i|/T).
+    """
+    a = np.asarray(dt_abs, dtype=float) / ipo_cycle_s**2
+    b = np.asarray(dk_abs, dtype=float) / ipo_cycle_s
+    j = np.asarray(jerk_mm_s3, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        v1 = 2.0 * j / (a + np.sqrt(a * a + 2.0 * b * j))  # a·v + b·v²/2 = J, stable root
+        v2 = np.sqrt((j - a * a / b) / (0.75 * b))
+        v = np.where(b * v1 <= 2.0 * a, v1, v2)
+    return np.where((a == 0.0) & (b == 0.0), np.inf, v)
+
+
 def apply_knee_caps(samples: PathSamples, limits: PlannerLimits, v_mm_s: np.ndarray, reason: np.ndarray,
                     axis: np.ndarray, soft: bool = False) -> None:
     """Apply the knee rules in place at the knee samples.
 
     MD32310 (every profile): v·|T_out,i − T_in,i| <= f·a_i·T_ipo (reason KNEE).  SOFT with a
-    transition jerk J_i (MD32432): also v·|T_out,i − T_in,i| <= J_i·T_ipo², the velocity jump
-    whose finite-difference jerk is at most J_i (reason KNEE_JERK; module docstring), with the
-    jumps of every knee closer than 3·T_ipo·v added up (they meet in one third difference).
+    transition jerk J_i (MD32432): also the set-point jerk of the knee's velocity jump
+    v·|ΔT_i| together with its centripetal acceleration step v²·|ΔK_i| stays within J_i
+    (``knee_jerk_cap``; reason KNEE_JERK), with the jumps of every knee closer than 3·T_ipo·v
+    added up (they meet in one third difference).
     """
     if samples.knee_s_mm.size == 0:
         return
@@ -241,20 +272,25 @@ def apply_knee_caps(samples: PathSamples, limits: PlannerLimits, v_mm_s: np.ndar
     _joint_cap(idx, jump / allowed[:, None], v_mm_s, reason, axis, LimitReason.KNEE)
     if soft and limits.transition_jerk_mm_s3 is not None:
         t_ipo = limits.ipo_cycle_s
-        allowed = (np.asarray(limits.transition_jerk_mm_s3) * t_ipo ** 2)[:, None]
-        alone, _ = _inverse_max(jump / allowed)
+        j_trans = np.broadcast_to(np.asarray(limits.transition_jerk_mm_s3, dtype=float)[:, None], jump.shape)
+        dk = np.abs(samples.knee_dk).T  # (3, J)
+        alone = min3(knee_jerk_cap(jump, dk, j_trans, t_ipo))
         # knees closer than three IPO cycles of travel share one third difference: their jumps
-        # add up, so each knee's cap uses the sum of |ΔT_i| of the knees within 3·T_ipo·v of it,
-        # v = its own single-knee cap (an upper bound of the speed there: a valid window)
+        # add up, so each knee's cap uses the sums of |ΔT_i| and |ΔK_i| of the knees within
+        # 3·T_ipo·v of it, v = its own single-knee cap (an upper bound of the speed there)
         s_k = samples.knee_s_mm
         order = np.argsort(s_k, kind="stable")
         s_sorted = s_k[order]
-        cum = np.concatenate([np.zeros((3, 1)), np.cumsum(jump[:, order], axis=1)], axis=1)
         width = 3.0 * t_ipo * np.minimum(alone, np.max(v_mm_s))
         lo = np.searchsorted(s_sorted, s_k - width, side="left")
         hi = np.searchsorted(s_sorted, s_k + width, side="right")
-        window = np.maximum(cum[:, hi] - cum[:, lo], jump)
-        _joint_cap(idx, window / allowed, v_mm_s, reason, axis, LimitReason.KNEE_JERK)
+        sums = []
+        for x in (jump, dk):
+            cum = np.concatenate([np.zeros((3, 1)), np.cumsum(x[:, order], axis=1)], axis=1)
+            sums.append(np.maximum(cum[:, hi] - cum[:, lo], x))
+        v_cap = knee_jerk_cap(sums[0], sums[1], j_trans, t_ipo)
+        with np.errstate(divide="ignore"):
+            _joint_cap(idx, 1.0 / v_cap, v_mm_s, reason, axis, LimitReason.KNEE_JERK)
 
 
 def _transition_caps(samples: PathSamples, limits: PlannerLimits, v: np.ndarray, reason, axis) -> None:
