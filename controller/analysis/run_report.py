@@ -31,6 +31,7 @@ import numpy as np
 
 from controller.analysis import Curve, RunArrays, RunMeasures, measure_run
 from controller.analysis._arrays import interval_weights
+from controller.analysis.categories import time_by_category
 from controller.analysis.tables import to_jsonable
 from controller.ipo.limits import LimitReport, LimitViolation
 from controller.ipo.loop import CycleRun
@@ -336,6 +337,9 @@ class RunReport:
     measures : RunMeasures
         Every exact measure (profiles for plots and reports; ``to_dict`` flattens their
         headline numbers and adds their summary under ``"analysis"``).
+    cycle_time_by_category_s : dict
+        The cycle time by category (feed, rapid, tool_change, spindle, dwell, other), s,
+        from the set-point rows (:mod:`controller.analysis.categories`).
     """
 
     cycle_time_s: float
@@ -360,6 +364,7 @@ class RunReport:
     slowest_zones: tuple[PlannedSlowZone, ...]
     reference_time_s: float | None
     measures: RunMeasures
+    cycle_time_by_category_s: dict[str, float]
 
     @classmethod
     def from_run(cls, program: NcProgram, path: Path, samples: PathSamples, plan: FeedPlan, cycles: CycleRun,
@@ -385,6 +390,7 @@ class RunReport:
             slowest_zones=slowest_zones(plan, samples),
             reference_time_s=None if reference_time_s is None else float(reference_time_s) + dwell_s,
             measures=measures,
+            cycle_time_by_category_s=time_by_category(path, plan, cycles.trajectory.cycle_s),
         )
 
     @property
@@ -426,6 +432,7 @@ class RunReport:
             "axis_limit_use_at": {u.quantity: u.where() for u in self.limits.use},
             "blocks": self.blocks,
             "dwell_time_s": self.dwell_time_s,
+            "cycle_time_by_category_s": dict(self.cycle_time_by_category_s),
             "profile": self.profile.value,
             "ipo_cycle_s": self.ipo_cycle_s,
             "ipo_cycles": self.ipo_cycles,
