@@ -53,14 +53,29 @@ def planner_grid(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
     ctl = machine.controller
     left = np.maximum(s - LEFT_MM, 0.0)
     v_top = np.maximum(path.feed_at(s, sorted_input=True), path.feed_at(left, sorted_input=True)) * ctl.feed_override
-    v_top = np.where(path.rapid_at(s, sorted_input=True) | path.rapid_at(left, sorted_input=True),
-                     ctl.rapid_feed_mm_s, v_top)
+    rapid_top = max(ctl.rapid_feed_mm_s, *machine.axis_rapid_mm_s)  # no G0 runs faster (rapid_speed_mm_s)
+    v_top = np.where(path.rapid_at(s, sorted_input=True) | path.rapid_at(left, sorted_input=True), rapid_top, v_top)
 
     def derivatives(x: np.ndarray):
         ordered = x.size < 2 or bool(np.all(x[1:] >= x[:-1]))  # the first grid is; midpoints are not
         return path.evaluate(x, 3, sorted_input=ordered)[1:]
 
     return refine_grid(s, derivatives, PlannerLimits.from_machine(machine), v_top)
+
+
+def _rapid_feed(path: Path, machine: MachineModel, s: np.ndarray, left: np.ndarray, tangent: np.ndarray,
+                block: np.ndarray, rapid: np.ndarray) -> np.ndarray:
+    """G0 feed (N,) mm/s at the samples where ``rapid``: the machine's rapid speed along the
+    path tangent (``MachineModel.rapid_speed_mm_s``: each axis within its G0 rate, in
+    interpolated mode the path rate too); a sample on a block boundary takes the lower speed of
+    its two sides (tangent at ``left`` = s − LEFT_MM for the block before)."""
+    v = np.full(s.shape, np.inf)
+    v[rapid] = machine.rapid_speed_mm_s(tangent[rapid])
+    boundary = rapid & path.rapid_at(left, sorted_input=True) & (path.block_at(left, sorted_input=True) != block)
+    if np.any(boundary):
+        t_left = path.evaluate(left[boundary], 1, sorted_input=True)[1]
+        v[boundary] = np.minimum(v[boundary], machine.rapid_speed_mm_s(t_left))
+    return v
 
 
 def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STEP_MM) -> PathSamples:
@@ -70,7 +85,7 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
 
     At a tangent joint the curvature of the larger side is used (the speed there must suit
     both); a sample on a block boundary takes the lower feed of the two blocks; rapid blocks
-    carry the machine's rapid rate; every feed is multiplied by the machine's feed override.
+    carry the machine's rapid speed along their tangent (``_rapid_feed``); every feed is multiplied by the machine's feed override.
 
     Raises
     ------
@@ -85,7 +100,8 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
     block = path.block_at(s, sorted_input=True)
     feed = np.minimum(path.feed_at(s, sorted_input=True), path.feed_at(left, sorted_input=True)) * ctl.feed_override
     rapid = path.rapid_at(s, sorted_input=True) | path.rapid_at(left, sorted_input=True)
-    feed = np.where(rapid, ctl.rapid_feed_mm_s, feed)
+    if np.any(rapid):
+        feed = np.where(rapid, _rapid_feed(path, machine, s, left, tan, block, rapid), feed)
     if np.any(~(feed > 0)):
         k = int(np.flatnonzero(~(feed > 0))[0])
         raise PlanningError("feed is zero", path.blocks[block[k]].loc)

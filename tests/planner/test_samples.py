@@ -96,3 +96,34 @@ def test_profile_is_brisk_only_when_every_block_is_brisk_or_drive():
     assert profile("BRISK\nG1 X10 F600\nM30") is Profile.BRISK
     assert profile("DRIVE\nG1 X10 F600\nM30") is Profile.BRISK
     assert profile("BRISK\nG1 X10 F600\nSOFT\nX20\nM30") is Profile.SOFT
+
+
+def test_g0_on_a_diagonal_runs_at_the_slower_axis_rate_along_its_tangent():
+    """Interpolated G0 (X100 Z-100, a 45° diagonal) with axes.z.rapid_mm_s = 100: z moves at its
+    rate, so the path speed is 100/|T_z| = 100·√2 mm/s, below the path rate of 500 mm/s; a G0
+    along x alone keeps the path rate.  With the default per-axis rates every G0 runs at the path rate."""
+    text = "G0 X100 Z-100\nG0 X300\nM30"
+    _, machine, smp = samples_of(text, "axes.z.rapid_mm_s=100")
+    diag = smp.s_mm < 100.0 * math.sqrt(2.0) - 1e-6
+    along_x = smp.s_mm > 100.0 * math.sqrt(2.0) + 1e-6
+    np.testing.assert_allclose(smp.feed_mm_s[diag], 100.0 * math.sqrt(2.0), rtol=1e-12)
+    np.testing.assert_allclose(smp.feed_mm_s[along_x], machine.controller.rapid_feed_mm_s, rtol=1e-15)
+    # the boundary sample takes the lower of its two sides
+    k = int(np.argmin(np.abs(smp.s_mm - 100.0 * math.sqrt(2.0))))
+    assert smp.feed_mm_s[k] == pytest.approx(100.0 * math.sqrt(2.0), rel=1e-12)
+    _, default, plain = samples_of(text)
+    assert np.all(plain.feed_mm_s == default.controller.rapid_feed_mm_s)
+
+
+def test_a_slow_z_rapid_makes_the_diagonal_g0_take_its_z_time():
+    """End to end: the diagonal G0 above takes at least 100 mm / 100 mm/s on z, and is faster
+    (a path-rate G0 of 141 mm) with the default rates."""
+    from controller.simulate import simulate
+
+    prog = read_program("t.mpf", text="G0 X100 Z-100\nM30", dialect="sinumerik")
+    slow = simulate(prog, "kx10", overrides=["axes.z.rapid_mm_s=100"])
+    fast = simulate(prog, "kx10")
+    assert slow.metrics["cycle_time_s"] >= 100.0 / 100.0
+    assert fast.metrics["cycle_time_s"] < slow.metrics["cycle_time_s"]
+    v_z = np.abs(np.diff(slow.trajectory.pos_mm[:, 2])) / slow.machine.ipo_cycle_s
+    assert v_z.max() <= 100.0 * (1 + 1e-6)
