@@ -16,11 +16,14 @@ look-ahead buffer, so its time is a lower bound of what any planner can do.
 
 Reported ``reference_time_s``: per grid interval the shortest time from toppra's speeds at
 its two ends under the acceleration limit (at most toppra's own 2·Δs/(ṡ_k + ṡ_k+1)), summed
-over all sections.
+over all sections.  When toppra finds no parameterisation of a section (a solver failure of
+the reference, not a fault of the program), there is no bound: ``reference_time_s`` is None,
+that section's speeds are NaN, ``failure`` names its NC line, and a ``ReferenceWarning`` says so.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +32,6 @@ import toppra.algorithm as algo
 import toppra.constraint as constraint
 from toppra.constraint.linear_constraint import LinearConstraint
 
-from controller.errors import PlanningError
 from controller.planner.types import PathSamples, PlannerLimits
 from controller.planner.velocity_limit import apply_knee_caps, feed_cap
 
@@ -38,11 +40,17 @@ toppra.setup_logging("WARNING")
 
 @dataclass(frozen=True, slots=True, eq=False)
 class ReferenceResult:
-    """toppra reference: time, and speed at every sample (mm/s, shape (N,))."""
+    """toppra reference: time (s; None when toppra failed on a section), and speed at every
+    sample (mm/s, shape (N,); NaN on a failed section), ``failure``: what failed, or None."""
 
-    reference_time_s: float
+    reference_time_s: float | None
     s_mm: np.ndarray
     v_mm_s: np.ndarray
+    failure: str | None = None
+
+
+class ReferenceWarning(UserWarning):
+    """The toppra reference could not be computed (no ``reference_time_s``); the run itself is valid."""
 
 
 class SampledPath(toppra.interpolator.AbstractGeometricPath):
@@ -104,8 +112,9 @@ def _positions(samples: PathSamples) -> np.ndarray:
     return np.vstack([np.zeros(3), np.cumsum(steps, axis=0)])
 
 
-def _solve_section(path: SampledPath, grid: np.ndarray, v_cap: np.ndarray, limits: PlannerLimits,
-                   line: int) -> np.ndarray:
+def _solve_section(path: SampledPath, grid: np.ndarray, v_cap: np.ndarray,
+                   limits: PlannerLimits) -> np.ndarray | None:
+    """toppra's speeds ṡ at ``grid`` (mm/s) for one rest-to-rest section, or None if it finds none."""
     cons = [
         constraint.JointVelocityConstraint(np.asarray(limits.v_max_mm_s)),
         constraint.JointAccelerationConstraint(
@@ -116,7 +125,7 @@ def _solve_section(path: SampledPath, grid: np.ndarray, v_cap: np.ndarray, limit
     instance = algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or np.any(~np.isfinite(sd)):
-        raise PlanningError(f"NC line {line}: toppra found no parameterisation of this section")
+        return None
     return np.maximum(sd, 0.0)
 
 
@@ -134,21 +143,34 @@ def reference_time(samples: PathSamples, limits: PlannerLimits) -> ReferenceResu
     Returns
     -------
     ReferenceResult
-        ``reference_time_s`` and the reference speed at every sample.
+        ``reference_time_s`` and the reference speed at every sample; None and NaN (with a
+        ``ReferenceWarning``) if toppra fails on a section.
     """
     s = samples.s_mm
     v_cap = _speed_caps(samples, limits)
     pos = _positions(samples)
     cuts = np.unique(np.concatenate([[0, s.size - 1], samples.stop_index]))
     v = np.zeros(s.size)
+    failed: list[int] = []
     for i0, i1 in zip(cuts[:-1], cuts[1:]):
         if i1 - i0 < 2:  # two samples between stops: bang-bang below, no toppra problem to solve
             continue
         sl = slice(i0, i1 + 1)
         # toppra wants the grid to span the path's interval: one path per section between stops
         section = SampledPath(s[sl], pos[sl], samples.tangent[sl], samples.curvature[sl])
-        v[sl] = _solve_section(section, s[sl], v_cap[sl], limits, int(samples.line[i0]))
+        sd = _solve_section(section, s[sl], v_cap[sl], limits)
+        if sd is None:
+            failed.append(int(samples.line[i0]))
+            v[sl] = np.nan
+            continue
+        v[sl] = sd
         v[i0] = v[i1] = 0.0
+    if failed:
+        lines = ", ".join(str(x) for x in failed)
+        failure = f"toppra found no parameterisation of the section(s) starting at NC line(s) {lines}: no reference time"
+        warnings.warn(failure, ReferenceWarning, stacklevel=2)
+        v.setflags(write=False)
+        return ReferenceResult(None, s, v, failure)
     dt = _interval_times(np.diff(s), v[:-1], v[1:], _interval_accel(samples, limits, v_cap),
                          np.maximum(v_cap[:-1], v_cap[1:]))
     v.setflags(write=False)

@@ -215,3 +215,29 @@ def test_closed_form_step_matches_ruckig():
     np.testing.assert_allclose(closed.t.sum(axis=1), ref.t.sum(axis=1), rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(closed.p[:, 7], d, rtol=1e-9)
     np.testing.assert_allclose(closed.v[:, 7], v1, atol=1e-6)
+
+
+def test_a_toppra_failure_leaves_no_reference_time_and_warns_instead_of_refusing_the_run(monkeypatch):
+    """toppra failing on a section is the reference's problem, not the program's: the run goes on,
+    the metrics carry no reference time, a ReferenceWarning names the section's NC line."""
+    from controller.nc import read_program
+    from controller.planner import reference as ref_mod
+    from controller.simulate import simulate
+
+    prog = read_program("t.mpf", text="G1 X20 F3000\nG9 X40 Y5\nG1 X60\nM30", dialect="sinumerik")
+    ok = simulate(prog, "kx10", reference=True)
+    assert ok.metrics["reference_time_s"] > 0.0
+    calls = []
+
+    def fail_second(*args):
+        calls.append(1)
+        return None if len(calls) == 2 else real(*args)
+
+    real = ref_mod._solve_section
+    monkeypatch.setattr(ref_mod, "_solve_section", fail_second)
+    with pytest.warns(ref_mod.ReferenceWarning, match="NC line"):
+        r = simulate(prog, "kx10", reference=True)
+    assert r.reference.reference_time_s is None and r.reference.failure
+    assert np.isnan(r.reference.v_mm_s).any() and not np.isnan(r.reference.v_mm_s).all()
+    assert "reference_time_s" not in r.metrics or r.metrics["reference_time_s"] is None
+    assert r.metrics["cycle_time_s"] == ok.metrics["cycle_time_s"]
