@@ -9,13 +9,16 @@ at uniform parameter intervals PL=1) concentrates its curvature change in a few 
 a millimetre, and |Q| = dK/ds there is 10× what the samples around it show; the axis jerk
 v³·Q_i of the set-points then exceeds the limit although v_lim holds at every sample.
 
-``refine_grid`` bisects every interval whose midpoint has a lower smooth cap (the lower
+``refine_grid`` bisects every interval (1) whose midpoint has a lower smooth cap (the lower
 envelope of the axis velocity, centripetal acceleration and jerk, and chord-error caps,
-clipped at the feed) than (1 - rel_tol) × the lower of its two ends, and repeats on the new
-halves until no cap dips, the interval reaches ``min_step_mm`` or after ``max_rounds``.  The
+clipped at the feed) than (1 - rel_tol) × the lower of its two ends, (2) whose midpoint K or
+Q is not what the ends predict (a curvature feature between the samples: the axis check,
+which takes the geometry linear between samples, would not see it), or (3) over which the
+tangent turns by more than ``MAX_TURN_RAD``, and repeats on the new halves until none holds,
+the interval reaches ``min_step_mm`` or after ``max_rounds``.  The
 caps are the planner's own (``velocity_limit.smooth_cap``), so the grid is as fine as the
 planner needs and no finer: straight lines (K = Q = 0 at both ends) are never evaluated, a
-smooth curve is refined only around cap minima that fall between samples.
+smooth curve is refined around cap minima and curvature features between samples and where it turns fast.
 
 Cost: one path evaluation per tested midpoint: every interval of a curve once, then only the
 halves of refined intervals (O(N + refined·rounds)).
@@ -23,20 +26,30 @@ halves of refined intervals (O(N + refined·rounds)).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
+from controller.planner.axis_check import REL_TOL as AXIS_CHECK_REL_TOL
 from controller.planner.budget import AxisGeometry
 from controller.planner.types import PlannerLimits
 from controller.planner.velocity_limit import smooth_cap
 
 #: A midpoint cap below (1 - REL_TOL) x the lower end cap is a dip the samples miss.  The
-#: jerk caps go with v³, so 1 % of speed is about 3 % of axis jerk.
-REL_TOL = 0.01
+#: jerk caps go with v³, so a dip δ in speed is 3·δ of axis jerk: δ = 0.1 % keeps it within
+#: the 0.5 % of the set-point limit checks (``controller.ipo.limits``); 1 % let arcs of
+#: R = 0.13 mm run 0.5 % above their centripetal jerk cap.
+REL_TOL = 1e-3
 #: K and Q at the midpoint must match what the ends predict (cubic Hermite of K from K, Q at
-#: both ends; Q linear) within this share of their size, where a cap binds below the feed.
-MODEL_TOL = 0.2
+#: both ends; Q linear) within this share of their size (estimate: 0.2 missed the B-spline
+#: and blend knots whose v³·Q_i broke the axis jerk by 2–14 %; 0.05 resolves every corpus
+#: program, 0.005 moves the test piece's time by 0.3 % more at 1.4× the samples).
+MODEL_TOL = 0.05
+#: The tangent may turn at most this much between two samples: the axis check
+#: (``axis_check.py``) takes T, K, Q linear between samples, whose error over a turn θ is
+#: 1 − cos(θ/2) ≈ θ²/8 of their size; θ²/8 = axis_check.REL_TOL gives θ = √(8·REL_TOL).
+MAX_TURN_RAD = math.sqrt(8.0 * AXIS_CHECK_REL_TOL)
 #: Intervals are not split below this length, mm.
 MIN_STEP_MM = 0.001
 #: Bisection rounds at most (0.25 mm / 2^8 ~ 1 µm).
@@ -111,8 +124,8 @@ def refine_grid(s_mm: np.ndarray, derivatives: Derivatives, limits: PlannerLimit
         c_m = np.minimum(_caps(t_m, k_m, q_m, limits, with_jerk), f_iv)
         c_end = np.minimum(c_lo, c_hi)
         dip = c_m < (1.0 - rel_tol) * c_end
-        binding = np.minimum(c_end, c_m) < f_iv
-        split = dip | (binding & _unresolved(s_hi - s_lo, k_lo, q_lo, k_hi, q_hi, k_m, q_m, model_tol))
+        turn = (s_hi - s_lo) * np.maximum(np.maximum(_norm(k_lo), _norm(k_hi)), _norm(k_m)) > MAX_TURN_RAD
+        split = dip | turn | _unresolved(s_hi - s_lo, k_lo, q_lo, k_hi, q_hi, k_m, q_m, model_tol)
         if not np.any(split):
             break
         added.append(mid[split])

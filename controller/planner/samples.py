@@ -56,11 +56,34 @@ def planner_grid(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
     rapid_top = max(ctl.rapid_feed_mm_s, *machine.axis_rapid_mm_s)  # no G0 runs faster (rapid_speed_mm_s)
     v_top = np.where(path.rapid_at(s, sorted_input=True) | path.rapid_at(left, sorted_input=True), rapid_top, v_top)
 
+    joints = np.asarray(path.joint_table.s_mm, dtype=float)
+
     def derivatives(x: np.ndarray):
         ordered = x.size < 2 or bool(np.all(x[1:] >= x[:-1]))  # the first grid is; midpoints are not
-        return path.evaluate(x, 3, sorted_input=ordered)[1:]
+        t, k, q = path.evaluate(x, 3, sorted_input=ordered)[1:]
+        return (t, *_larger_side(path, x, joints, k, q, ordered))
 
     return refine_grid(s, derivatives, PlannerLimits.from_machine(machine), v_top)
+
+
+def _larger_side(path: Path, s: np.ndarray, joints_mm: np.ndarray, curvature: np.ndarray, dcurvature: np.ndarray,
+                 ordered: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """K and Q (each (N, 3)) with the larger of the two sides at the samples that lie on a
+    joint (``joints_mm`` sorted): the path evaluates a joint on the element after it, but the
+    speed there must suit both elements (a blend whose curvature runs down to 0 at its end
+    meets the next line with |Q| = dK/ds of the blend, tens of 1/mm², not 0)."""
+    k, q = np.array(curvature, dtype=float), np.array(dcurvature, dtype=float)
+    if joints_mm.size == 0 or s.size == 0:
+        return k, q
+    j = np.clip(np.searchsorted(joints_mm, s), 0, joints_mm.size - 1)
+    at = np.flatnonzero((np.abs(joints_mm[j] - s) < ON_GRID_MM) & (s > LEFT_MM))
+    if at.size == 0:
+        return k, q
+    _, _, k_left, q_left = path.evaluate(s[at] - LEFT_MM, 3, sorted_input=ordered)
+    for mine, left in ((k, k_left), (q, q_left)):
+        larger = np.linalg.norm(left, axis=1) > np.linalg.norm(mine[at], axis=1)
+        mine[at[larger]] = left[larger]
+    return k, q
 
 
 def _rapid_feed(path: Path, machine: MachineModel, s: np.ndarray, left: np.ndarray, tangent: np.ndarray,
@@ -95,7 +118,7 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
     ctl = machine.controller
     s = planner_grid(path, machine, step_mm)
     pos, tan, curv, dcurv = path.evaluate(s, 3, sorted_input=True)
-    curv = np.array(curv)
+    curv, dcurv = _larger_side(path, s, np.asarray(path.joint_table.s_mm, dtype=float), curv, dcurv)
     left = np.maximum(s - LEFT_MM, 0.0)
     block = path.block_at(s, sorted_input=True)
     feed = np.minimum(path.feed_at(s, sorted_input=True), path.feed_at(left, sorted_input=True)) * ctl.feed_override

@@ -8,7 +8,7 @@ import pytest
 from controller.ipo.setpoints import interpolate
 from controller.planner import PathSamples, PlannerLimits, plan_feed
 from tests.support.analytic_paths import AnalyticPath, Curvy, Helix, Line, setpoint_limit_ratios
-from controller.planner.grid import refine_grid
+from controller.planner.grid import MAX_TURN_RAD, refine_grid
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "planner"
 
@@ -50,23 +50,34 @@ def test_refinement_finds_jerk_the_samples_alias():
     assert ratios[1] <= 1.005
 
 
-def test_lines_and_arcs_need_no_refinement():
+def test_lines_need_no_refinement_and_arcs_only_to_the_turn_bound():
     calls = []
     line = AnalyticPath([Line((0, 0, 0), (30.0, 10.0, 0.0))])
     s = np.linspace(0.0, line.length_mm, 121)
     assert np.array_equal(refine_grid(s, _derivatives(line, calls), LIM, 80.0), s)
     assert calls == [s.size]  # straight intervals are never bisected
     arc = AnalyticPath([Helix(center=(0, 0, 0), radius_mm=2.0, start_rad=0.0, sweep_rad=6.0, pitch_mm=0.5)])
-    s = np.linspace(0.0, arc.length_mm, 50)
+    k = 1.0 / np.hypot(2.0, 0.5 / (2 * np.pi)) * (2.0 / np.hypot(2.0, 0.5 / (2 * np.pi)))  # helix curvature
+    fine = int(np.ceil(arc.length_mm * k / MAX_TURN_RAD)) + 2  # steps that turn less than the bound
+    s = np.linspace(0.0, arc.length_mm, fine)
     assert np.array_equal(refine_grid(s, _derivatives(arc), LIM, 80.0), s)
+    # 50 samples turn 0.12 rad per step (> MAX_TURN_RAD = 0.089): every step is halved once, no more
+    s = np.linspace(0.0, arc.length_mm, 50)
+    assert np.diff(s)[0] * k > MAX_TURN_RAD > 0.5 * np.diff(s)[0] * k
+    refined = refine_grid(s, _derivatives(arc), LIM, 80.0)
+    np.testing.assert_allclose(refined, np.linspace(0.0, arc.length_mm, 99), atol=1e-12)
 
 
-def test_caps_above_the_feed_need_no_resolution():
+def test_unresolved_curvature_is_resolved_whatever_the_feed():
+    """The axis check lowers v_lim below the smooth caps where speed and path acceleration add up,
+    so a curvature feature between samples is resolved even where every smooth cap is above the
+    feed; the dips of the caps add samples only where a cap binds (a higher feed, more samples)."""
     path = AnalyticPath([Curvy(start=(0, 0, 0), length=20.0, heading_rad=0.0, kappa0=0.0, amp=(0.002,),
                                omega=(2 * np.pi / 0.5,), phase=(np.pi / 2,))])
     s = np.linspace(0.0, 20.0, 81)
-    assert refine_grid(s, _derivatives(path), LIM, 20.0).size == s.size
-    assert refine_grid(s, _derivatives(path), LIM, 500.0).size > s.size
+    slow = refine_grid(s, _derivatives(path), LIM, 20.0)
+    assert slow.size > s.size
+    assert refine_grid(s, _derivatives(path), LIM, 500.0).size >= slow.size
 
 
 def test_refinement_is_bounded():

@@ -127,3 +127,22 @@ def test_a_slow_z_rapid_makes_the_diagonal_g0_take_its_z_time():
     assert fast.metrics["cycle_time_s"] < slow.metrics["cycle_time_s"]
     v_z = np.abs(np.diff(slow.trajectory.pos_mm[:, 2])) / slow.machine.ipo_cycle_s
     assert v_z.max() <= 100.0 * (1 + 1e-6)
+
+
+def test_a_sample_on_a_joint_carries_the_larger_dk_ds_of_its_two_sides():
+    """A blend whose curvature runs down to 0 at its end meets the next line with |Q| = |dK/ds|
+    of the blend (not the line's 0): the joint sample carries it, so the centripetal jerk cap
+    v³·|Q_i| <= j_i sees the blend's end."""
+    machine = load_machine("kx10")
+    prog = read_program("t.ngc", text="G21 G64 P0.1\nG1 X10 F1200\nX10 Y10\nX20 Y10\nM2", dialect="linuxcnc")
+    path = build_path(prog.blocks, PathSettings.from_machine(machine))
+    smp = path_samples(path, machine)
+    blends = [e for e in path.elements if e.kind == "blend"]
+    assert blends
+    for e in blends:
+        for s_joint, inside in ((e.s_start_mm, e.s_start_mm + 1e-7), (e.s_end_mm, e.s_end_mm - 1e-7)):
+            q_blend = np.linalg.norm(path.evaluate([inside], 3)[3][0])
+            assert q_blend > 1.0  # the blend's curvature changes at its ends
+            k = int(np.argmin(np.abs(smp.s_mm - s_joint)))
+            assert abs(smp.s_mm[k] - s_joint) < 1e-9
+            assert np.linalg.norm(smp.dcurvature[k]) == pytest.approx(q_blend, rel=1e-4)
