@@ -15,8 +15,13 @@ SMALL = [
     "sinumerik/cead_arc.mpf", "sinumerik/cead_spline.mpf", "sinumerik/CAM_TEST.MPF",
     "linuxcnc/tort.ngc", "linuxcnc/G5.2_nurbs-xy.ngc", "linuxcnc/G5.2_trident-xy-yz-zx.ngc",
     "linuxcnc/G6.2_Curva_Farfalla_1.ngc", "linuxcnc/G5.1_tcdemo.ngc", "fanuc/NIST_MTC_BOX_OP2_Front.NC",
-    "generic/cncjs_spaces.gcode",
+    "generic/cncjs_spaces.gcode", "sinumerik/cead_edge_cases.mpf", "linuxcnc/m98m99-05-loops.ngc",
+    "sinumerik/ncplot7py_user_siemens_program.mpf", "linuxcnc/arcspiral.ngc",
 ]
+
+#: Larger programs, simulated without the toppra reference (it takes 10-20 s on these, and
+#: fails on a section of Cereal.ngc: ``controller.planner.reference``): every dynamic limit holds.
+NO_REFERENCE = ["linuxcnc/Cereal.ngc", "linuxcnc/LHchips4.ngc", "fanuc/NIST_d2mi_827-9999-904_OP2.NC"]
 
 
 #: Programs whose path leaves kx10's travel (program coordinates: their closing G53/G58 moves to
@@ -45,3 +50,14 @@ def test_corpus_program_runs_within_limits(name):
     assert traj.feed_mm_s[-1] == 0.0
     assert m["cycle_time_s"] >= m["nominal_time_s"] * (1 - 1e-6)
     assert m["reference_time_s"] <= m["cycle_time_s"] * (1 + 1e-6)
+
+
+@needs_corpus
+@pytest.mark.parametrize("name", NO_REFERENCE)
+def test_larger_corpus_program_keeps_every_dynamic_limit(name):
+    prog = read_program(CORPUS / name)
+    m = simulate(prog, "kx10", allow_travel=True).metrics
+    dynamic = [v for v in m["violations"] if v["quantity"] != "position"]
+    assert dynamic == []
+    assert m["limit_violations"] == sum(v["cycles"] for v in m["violations"])
+    assert m["cycle_time_s"] >= m["nominal_time_s"] * (1 - 1e-6)
