@@ -53,14 +53,52 @@ def planner_grid(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
     ctl = machine.controller
     left = np.maximum(s - LEFT_MM, 0.0)
     v_top = np.maximum(path.feed_at(s, sorted_input=True), path.feed_at(left, sorted_input=True)) * ctl.feed_override
-    v_top = np.where(path.rapid_at(s, sorted_input=True) | path.rapid_at(left, sorted_input=True),
-                     ctl.rapid_feed_mm_s, v_top)
+    rapid_top = max(ctl.rapid_feed_mm_s, *machine.axis_rapid_mm_s)  # no G0 runs faster (rapid_speed_mm_s)
+    v_top = np.where(path.rapid_at(s, sorted_input=True) | path.rapid_at(left, sorted_input=True), rapid_top, v_top)
+
+    joints = np.asarray(path.joint_table.s_mm, dtype=float)
 
     def derivatives(x: np.ndarray):
         ordered = x.size < 2 or bool(np.all(x[1:] >= x[:-1]))  # the first grid is; midpoints are not
-        return path.evaluate(x, 3, sorted_input=ordered)[1:]
+        t, k, q = path.evaluate(x, 3, sorted_input=ordered)[1:]
+        return (t, *_larger_side(path, x, joints, k, q, ordered))
 
     return refine_grid(s, derivatives, PlannerLimits.from_machine(machine), v_top)
+
+
+def _larger_side(path: Path, s: np.ndarray, joints_mm: np.ndarray, curvature: np.ndarray, dcurvature: np.ndarray,
+                 ordered: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """K and Q (each (N, 3)) with the larger of the two sides at the samples that lie on a
+    joint (``joints_mm`` sorted): the path evaluates a joint on the element after it, but the
+    speed there must suit both elements (a blend whose curvature runs down to 0 at its end
+    meets the next line with |Q| = dK/ds of the blend, tens of 1/mm², not 0)."""
+    k, q = np.array(curvature, dtype=float), np.array(dcurvature, dtype=float)
+    if joints_mm.size == 0 or s.size == 0:
+        return k, q
+    j = np.clip(np.searchsorted(joints_mm, s), 0, joints_mm.size - 1)
+    at = np.flatnonzero((np.abs(joints_mm[j] - s) < ON_GRID_MM) & (s > LEFT_MM))
+    if at.size == 0:
+        return k, q
+    _, _, k_left, q_left = path.evaluate(s[at] - LEFT_MM, 3, sorted_input=ordered)
+    for mine, left in ((k, k_left), (q, q_left)):
+        larger = np.linalg.norm(left, axis=1) > np.linalg.norm(mine[at], axis=1)
+        mine[at[larger]] = left[larger]
+    return k, q
+
+
+def _rapid_feed(path: Path, machine: MachineModel, s: np.ndarray, left: np.ndarray, tangent: np.ndarray,
+                block: np.ndarray, rapid: np.ndarray) -> np.ndarray:
+    """G0 feed (N,) mm/s at the samples where ``rapid``: the machine's rapid speed along the
+    path tangent (``MachineModel.rapid_speed_mm_s``: each axis within its G0 rate, in
+    interpolated mode the path rate too); a sample on a block boundary takes the lower speed of
+    its two sides (tangent at ``left`` = s − LEFT_MM for the block before)."""
+    v = np.full(s.shape, np.inf)
+    v[rapid] = machine.rapid_speed_mm_s(tangent[rapid])
+    boundary = rapid & path.rapid_at(left, sorted_input=True) & (path.block_at(left, sorted_input=True) != block)
+    if np.any(boundary):
+        t_left = path.evaluate(left[boundary], 1, sorted_input=True)[1]
+        v[boundary] = np.minimum(v[boundary], machine.rapid_speed_mm_s(t_left))
+    return v
 
 
 def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STEP_MM) -> PathSamples:
@@ -70,7 +108,7 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
 
     At a tangent joint the curvature of the larger side is used (the speed there must suit
     both); a sample on a block boundary takes the lower feed of the two blocks; rapid blocks
-    carry the machine's rapid rate; every feed is multiplied by the machine's feed override.
+    carry the machine's rapid speed along their tangent (``_rapid_feed``); every feed is multiplied by the machine's feed override.
 
     Raises
     ------
@@ -80,19 +118,20 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
     ctl = machine.controller
     s = planner_grid(path, machine, step_mm)
     pos, tan, curv, dcurv = path.evaluate(s, 3, sorted_input=True)
-    curv = np.array(curv)
+    curv, dcurv = _larger_side(path, s, np.asarray(path.joint_table.s_mm, dtype=float), curv, dcurv)
     left = np.maximum(s - LEFT_MM, 0.0)
     block = path.block_at(s, sorted_input=True)
     feed = np.minimum(path.feed_at(s, sorted_input=True), path.feed_at(left, sorted_input=True)) * ctl.feed_override
     rapid = path.rapid_at(s, sorted_input=True) | path.rapid_at(left, sorted_input=True)
-    feed = np.where(rapid, ctl.rapid_feed_mm_s, feed)
+    if np.any(rapid):
+        feed = np.where(rapid, _rapid_feed(path, machine, s, left, tan, block, rapid), feed)
     if np.any(~(feed > 0)):
         k = int(np.flatnonzero(~(feed > 0))[0])
         raise PlanningError("feed is zero", path.blocks[block[k]].loc)
     jt = path.joint_table
     stops = [e.s_mm for e in path.events]
     knee_s, knee_in, knee_out = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
-    knee_line = np.zeros(0, dtype=np.int64)
+    knee_line, knee_dk = np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     jumps, jump_dk = np.zeros(0), np.zeros((0, 3))
     if jt.s_mm.size:
         stop_mask = jt.exact_stop | jt.motion_change | jt.has_event
@@ -100,6 +139,7 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
         knee_mask = ~jt.tangent_continuous & ~stop_mask
         knee_s = jt.s_mm[knee_mask]
         knee_in, knee_out = jt.tangent_in[knee_mask], jt.tangent_out[knee_mask]
+        knee_dk = jt.curvature_out[knee_mask] - jt.curvature_in[knee_mask]
         if knee_s.size:
             knee_line = path.line_at(knee_s)
         # at tangent joints, take the larger curvature of the two sides
@@ -121,6 +161,7 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
         s_mm=s, tangent=tan, curvature=curv, dcurvature=dcurv, feed_mm_s=feed, line=path.block_line[block],
         block=block, block_end_s_mm=ends, stop_s_mm=stops_arr, knee_s_mm=knee_s,
         knee_dir_in=np.asarray(knee_in, float).reshape(-1, 3), knee_dir_out=np.asarray(knee_out, float).reshape(-1, 3),
-        knee_line=np.asarray(knee_line, np.int64), position_mm=pos, jump_s_mm=jumps, jump_dk=jump_dk,
+        knee_line=np.asarray(knee_line, np.int64), knee_dk=np.asarray(knee_dk, float).reshape(-1, 3),
+        position_mm=pos, jump_s_mm=jumps, jump_dk=jump_dk,
         arc_id=arc_id,
     )
