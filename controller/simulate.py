@@ -219,7 +219,8 @@ def simulate(
         ref = reference_time(samples, limits)
     say("error measures")
     report = RunReport.from_run(prog, path, samples, plan, cycles, stream.dwell_total_s,
-                                None if ref is None else ref.reference_time_s, cam)
+                                None if ref is None else ref.reference_time_s, cam,
+                                None if ref is None else ref.failure)
     if watch is not None:  # travel excesses join the dynamic violations (a cycle over both counts twice)
         travel = _travel_violations(watch)
         limits_found = replace(report.limits, violations=travel + report.limits.violations,

@@ -351,6 +351,9 @@ class RunReport:
     cycle_time_by_category_s : dict
         The cycle time by category (feed, rapid, tool_change, spindle, dwell, other), s,
         from the set-point rows (:mod:`controller.analysis.categories`).
+    reference_failure : str or None
+        Why the requested reference has no time (toppra found no parameterisation of a
+        section); ``metrics.json`` then has ``reference_time_s: null`` and this text.
     """
 
     cycle_time_s: float
@@ -376,13 +379,15 @@ class RunReport:
     reference_time_s: float | None
     measures: RunMeasures
     cycle_time_by_category_s: dict[str, float]
+    reference_failure: str | None = None
 
     @classmethod
     def from_run(cls, program: NcProgram, path: Path, samples: PathSamples, plan: FeedPlan, cycles: CycleRun,
                  dwell_s: float, reference_time_s: float | None = None,
-                 cam: CamPolyline | None = None) -> "RunReport":
+                 cam: CamPolyline | None = None, reference_failure: str | None = None) -> "RunReport":
         """Measure one run (``reference_time_s``: the toppra bound without the dwells, s;
-        ``cam``: the CAM polyline, see :func:`exact_measures`)."""
+        ``cam``: the CAM polyline, see :func:`exact_measures`; ``reference_failure``: why a
+        requested reference has no time)."""
         measures, stride = exact_measures(program, path, samples, plan, cycles, dwell_s, cam)
         contour = measures.contour.stats()
         nominal = float(np.sum(np.diff(samples.s_mm) / samples.feed_mm_s[:-1])) + dwell_s
@@ -402,6 +407,7 @@ class RunReport:
             reference_time_s=None if reference_time_s is None else float(reference_time_s) + dwell_s,
             measures=measures,
             cycle_time_by_category_s=time_by_category(path, plan, cycles.trajectory.cycle_s),
+            reference_failure=reference_failure,
         )
 
     @property
@@ -452,6 +458,9 @@ class RunReport:
         if self.reference_time_s is not None:
             out["reference_time_s"] = self.reference_time_s
             out["cycle_time_over_reference"] = self.cycle_time_s / self.reference_time_s
+        elif self.reference_failure is not None:  # asked for, but toppra could not give it
+            out["reference_time_s"] = out["cycle_time_over_reference"] = None
+            out["reference_failure"] = self.reference_failure
         m = self.measures
         for key, profile in (("er", m.interpolation), ("total", m.total)):
             if profile is not None:

@@ -171,7 +171,9 @@ def print_summary(result, console) -> None:
     t.add_row("nominal time L/F", f"{m['nominal_time_s']:.3f} s   (path {m['path_length_mm']:.1f} mm)")
     t.add_row("slowdown", f"{m['slowdown']:.3f}   (time below 50 % of F: {m['time_share_below_50pct']:.1%}, "
                           f"below 90 %: {m['time_share_below_90pct']:.1%})")
-    if "reference_time_s" in m:
+    if m.get("reference_failure"):
+        t.add_row("time-optimal bound", plain(f"none: {m['reference_failure']}"))
+    elif "reference_time_s" in m:
         t.add_row("time-optimal bound", f"{m['reference_time_s']:.3f} s (toppra, no jerk limit); "
                                         f"cycle / bound = {m['cycle_time_over_reference']:.3f}")
     t.add_row("following error", f"max {m['max_following_error_mm'] * 1000:.1f} µm")

@@ -239,5 +239,7 @@ def test_a_toppra_failure_leaves_no_reference_time_and_warns_instead_of_refusing
         r = simulate(prog, "kx10", reference=True)
     assert r.reference.reference_time_s is None and r.reference.failure
     assert np.isnan(r.reference.v_mm_s).any() and not np.isnan(r.reference.v_mm_s).all()
-    assert "reference_time_s" not in r.metrics or r.metrics["reference_time_s"] is None
+    assert r.metrics["reference_time_s"] is None and r.metrics["cycle_time_over_reference"] is None
+    assert r.metrics["reference_failure"] == r.reference.failure
+    assert "reference_time_s" not in simulate(prog, "kx10").metrics  # not asked for: no key at all
     assert r.metrics["cycle_time_s"] == ok.metrics["cycle_time_s"]
