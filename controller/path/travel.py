@@ -6,8 +6,9 @@ before the axis moves).  Here the whole path is checked before planning, exactly
 candidate extreme points of every element (:func:`controller.path.extent.element_extremes`:
 line ends, the axis-parallel extremes of arcs, the stationary points of spline curves and
 blends), so an arc or a spline that bulges out between two programmed points inside the
-travel is caught.  Positions are program coordinates (work offsets are not modelled), so
-the limits are those of the machine model around its program zero.
+travel is caught.  Positions are machine coordinates (the programmed position plus the
+active work offset of the machine model's setup, :class:`machine_models.Setup`; with the
+default zero offsets they are the program coordinates), as the limits are.
 
 :func:`check_travel` raises :class:`TravelError` at the first element (in path order) that
 leaves the travel, or, when the caller allows it, returns the worst excess per axis and side;
@@ -69,7 +70,7 @@ def travel_excesses(path, limits_mm: Sequence[tuple[float, float]]) -> tuple[Tra
     ----------
     path : controller.path.Path
     limits_mm : three (min_mm, max_mm) pairs, for x, y, z
-        The software limits, mm (program coordinates).
+        The software limits, mm (machine coordinates).
 
     Returns
     -------
@@ -122,7 +123,7 @@ def check_travel(path, limits_mm: Sequence[tuple[float, float]], *, allow: bool 
     excess = TravelExcess(AXES[axis], ("min", "max")[side], value, float(limits[axis, side]),
                           float(path.element_table.s_start_mm[e]), _location(path, e))
     name = f"axes.{excess.axis}.{excess.side}_mm"
-    raise TravelError(f"{excess.describe()} of {machine} (positions are program coordinates); "
+    raise TravelError(f"{excess.describe()} of {machine} (positions are machine coordinates: program + work offset); "
                       f"--allow-travel reports it as a limit violation instead, --set {name}=... moves the limit",
                       excess.loc)
 

@@ -49,7 +49,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from controller.errors import CncError, MachineConfigError
-from controller.nc import NcProgram, read_program
+from controller.nc import MachineFrame, NcProgram, read_program
 from controller.validation.compare import group_starts, predict, read_measured_runs
 from controller.validation.lines import file_lines
 from controller.validation.replay import BlockOverrides, apply_overrides, block_overrides, rapid_overrides
@@ -220,7 +220,8 @@ def load_case(program: str | Path, logs: Sequence[str | Path], machine: MachineM
     """
     text = file_lines(program)
     n_lines = len(text)
-    prog = read_program(program, dialect=dialect, start_mm=tuple(machine.start_mm))
+    prog = read_program(program, dialect=dialect, start_mm=tuple(machine.start_mm),
+                        frame=MachineFrame.from_setup(machine.setup))
     runs = tuple(r for r in read_measured_runs(logs, str(program), n_lines) if r.complete)
     if not runs:
         raise LogError(", ".join(map(str, logs)), f"no complete run of {program} to fit")

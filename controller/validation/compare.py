@@ -36,7 +36,7 @@ import numpy as np
 
 from controller import __version__
 from controller.analysis.decimate import decimate_minmax
-from controller.nc import NcProgram, read_program
+from controller.nc import MachineFrame, NcProgram, read_program
 from controller.simulate import simulate
 from controller.validation.lines import CATEGORIES, LineCategories, LineTimer, file_lines, line_categories
 from controller.validation.replay import BlockOverrides, apply_overrides, block_overrides, rapid_overrides
@@ -291,7 +291,8 @@ def validate(program: str | Path, logs: Sequence[str | Path], machine: str | Pat
     mach = _load(machine, overrides)
     text = file_lines(program)
     n_lines = len(text)
-    prog = read_program(program, dialect=dialect, start_mm=tuple(mach.start_mm))
+    prog = read_program(program, dialect=dialect, start_mm=tuple(mach.start_mm),
+                        frame=MachineFrame.from_setup(mach.setup))
     runs = read_measured_runs(logs, str(program), n_lines)
     complete = [r for r in runs if r.complete]
     if not complete:

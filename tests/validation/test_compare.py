@@ -114,8 +114,8 @@ def test_a_log_of_another_program_is_refused(tmp_path, program):
 def test_nist_op2_measured_side_is_the_log_whatever_the_model():
     """The measured numbers come from the logs alone: two machine models give the same ones."""
     logs = sorted(NIST.glob("box_op2_front.run*.shdr.txt"))
-    a = validate(NIST / "box_op2_front.NC", logs, "kx10")
-    b = validate(NIST / "box_op2_front.NC", logs, "kx10", overrides=["axes.x.max_accel_mm_s2=1500"])
+    a = validate(NIST / "box_op2_front.NC", logs, "hurco_vmx24")  # kx10's travel is too small for its parks
+    b = validate(NIST / "box_op2_front.NC", logs, "hurco_vmx24", overrides=["axes.x.max_accel_mm_s2=1500"])
     assert a.measured_cycle_time_s == b.measured_cycle_time_s
     assert np.array_equal(a.group_measured_s, b.group_measured_s)
     totals = sorted(r.total_s for r in a.runs)
@@ -144,3 +144,26 @@ def test_the_models_own_split_is_given_when_its_metrics_have_one(monkeypatch, tm
     log.write_text(text)
     cats = validate(program, [log], "kx10").by_category()
     assert {name: row["model_s"] for name, row in cats.items()} == split
+
+
+def test_validate_and_calibrate_build_the_path_in_the_machines_frame(tmp_path):
+    """A G58 park is a move to the G58 work offset's frame, as in simulate: with G54 and G58 apart
+    the park is long, and validate and calibrate time it as simulate does (machine coordinates)."""
+    from controller.simulate import simulate
+    from controller.validation.calibrate import load_case, predicted_groups
+
+    path = tmp_path / "park.nc"
+    path.write_text("%\nG21\nG0G90G54X10.Y10.Z5.\nG1Z0.F600.\nX40.\nG0Z5.\nG90G58X0.Y0.\nM30\n%\n")
+    base = load_machine("kx10")
+    apart = base.with_overrides(["work_offsets.G54=[-300.0, -200.0, 0.0]", "work_offsets.G58=[300.0, 200.0, 0.0]"])
+    text, _ = simulated_log(path, apart)
+    log = tmp_path / "run.shdr"
+    log.write_text(text)
+    for machine in (base, apart):
+        simulated = simulate(str(path), machine).metrics["cycle_time_s"]
+        assert validate(path, [log], machine).predicted_cycle_time_s == simulated
+        case = load_case(path, [log], machine)
+        assert predicted_groups(case, machine).sum() == pytest.approx(simulated, abs=machine.ipo_cycle_s)
+    park = np.hypot(600.0 - 40.0, 400.0 - 10.0)  # from (40, 10) - G54 to G58's zero, mm
+    assert simulate(str(path), apart).metrics["cycle_time_s"] > simulate(str(path), base).metrics["cycle_time_s"] \
+        + park / base.controller.rapid_feed_mm_s - 0.05
