@@ -333,6 +333,8 @@ class Drives:
         return iter((self.x, self.y, self.z))
 
 
+#: Spindle waits (``cycle.spindle_wait``): which move waits for the spindle to reach its speed.
+SPINDLE_WAITS = ("feed", "next_move")
 #: Rapid modes (``controller.rapid_mode``): how a G0 moves the axes.
 RAPID_MODES = ("interpolated", "dog_leg")
 #: Work offset names of the setup table, in order (G10 L2 P1 … P6 sets G54 … G59).
@@ -349,14 +351,24 @@ class CycleTimes:
     before these keys existed.
 
     The first feed move (G1/G2/G3/spline, not G0) after ``M3``/``M4`` or an ``S`` change waits
-    |ΔS| / ``spindle_accel_rpm_s`` for the spindle to reach the speed (the controller's
-    "spindle speed reached" signal), ΔS from the speed the spindle last reached.
+    |ΔS| / ``spindle_accel_rpm_s`` + ``spindle_settle_s`` for the spindle to reach the speed
+    (the controller's "spindle speed reached" signal), ΔS from the speed the spindle last
+    reached; with ``spindle_wait = "next_move"`` the first move of any kind after the block
+    that changed the speed waits instead (that block itself moves at once).  The time the
+    spindle already ran during the moves before the wait is not subtracted.
     """
 
     tool_change_s: float = _field("s", "M6 (also T… M6 on one line; T alone only preselects)", 0.0)
     spindle_accel_rpm_s: float | None = _field(
         "rpm/s", "spindle run-up rate: the first feed move after M3/M4/S waits |ΔS|/this; "
         "absent = no wait", None
+    )
+    spindle_settle_s: float = _field(
+        "s", "added to every spindle wait: the controller's delay after the speed is reached", 0.0
+    )
+    spindle_wait: str = _field(
+        "", "which move waits for the spindle: \"feed\" (the first G1/G2/G3 after M3/M4/S) or "
+        "\"next_move\" (the first move, G0 too, after the block that changed the speed)", "feed"
     )
     spindle_stop_s: float = _field("s", "M5: the spindle stops (time to standstill)", 0.0)
     program_stop_s: float = _field("s", "M0: the operator's restart after the programmed stop", 0.0)
@@ -645,11 +657,12 @@ def _read_machine(t: Table, source: str) -> MachineModel:
 def _read_cycle(t: Table) -> CycleTimes:
     c = CycleTimes
     seconds = {name: t.float(name, _default(c, name), minval=0.0, maxval=3600.0)
-               for name in ("tool_change_s", "spindle_stop_s", "program_stop_s", "coolant_s",
+               for name in ("tool_change_s", "spindle_settle_s", "spindle_stop_s", "program_stop_s", "coolant_s",
                             "program_start_s", "program_end_s", "tapping_reversal_s")}
     values = dict(
         spindle_accel_rpm_s=t.float("spindle_accel_rpm_s", None, above=0.0),
         optional_stop=t.bool("optional_stop", _default(c, "optional_stop")),
+        spindle_wait=t.choice("spindle_wait", SPINDLE_WAITS, _default(c, "spindle_wait")),
         **seconds,
     )
     t.finish()

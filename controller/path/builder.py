@@ -44,7 +44,7 @@ from controller.path.bsplines import (
 from controller.path.piecewise import PiecewiseCurve
 from controller.path.rapids import dog_leg_points
 from controller.path.elements import ARC, CURVE, LINE, CurveSegment, Geometry
-from controller.path.events import EventTimes, spindle_waits
+from controller.path.events import PROGRAM_START_LINE, EventTimes, spindle_waits
 from controller.path.frenet import freeze
 from controller.path.interpolating import build_interpolating
 from controller.path.lines_arcs import ArcFamily, LineFamily, resolve_arc
@@ -385,17 +385,18 @@ def _event(cols: _Blocks, blocks, index: int, s: float) -> PathEvent:
 
 def _cycle_events(blocks, cols: _Blocks, events: list, block_s: np.ndarray, length_mm: float,
                   times: EventTimes) -> list[PathEvent]:
-    """The events that are not blocks of their own: the spindle waits at the start of feed
-    moves, the program start, and the program end of a program without M2/M30."""
+    """The events that are not blocks of their own: the spindle waits at the start of moves,
+    the program start, and the program end of a program without M2/M30."""
     kind = cols.kind
     feed_move = ((kind == _LINE) & cols.linear) | (kind == _ARC) | (kind == _SPLINE)
+    rapid_move = (kind == _LINE) & cols.rapid
     stops = np.zeros(cols.n, bool)
     stops[cols.spindle_stops] = True
     out = [PathEvent("spindle", float(block_s[i]), i, blocks[i].line, dwell_s=wait_s, code=f"S{abs(rpm):g}",
                      category="spindle")
-           for i, wait_s, rpm in spindle_waits(blocks, feed_move, stops, times)]
+           for i, wait_s, rpm in spindle_waits(blocks, feed_move, stops, times, rapid_move)]
     if cols.n and times.program_start_s > 0:
-        out.append(PathEvent("program_start", 0.0, 0, blocks[0].line, dwell_s=times.program_start_s,
+        out.append(PathEvent("program_start", 0.0, 0, PROGRAM_START_LINE, dwell_s=times.program_start_s,
                              category="other"))
     if cols.n and times.program_end_s > 0 and not any(ev.kind == "program_end" for ev in events):
         out.append(PathEvent("program_end", length_mm, cols.n - 1, blocks[-1].line,

@@ -11,13 +11,19 @@ model's ``[cycle]`` table through :class:`EventTimes`:
 * ``M5``: ``spindle_stop_s``, "spindle"; each spindle reversal of a G84/G74 tapping cycle
   (at the hole bottom and back at R): ``tapping_reversal_s``, "spindle";
 * the first feed move (G1/G2/G3/spline, not G0) after ``M3``/``M4`` or an ``S`` change waits
-  |ΔS| / ``spindle_accel_rpm_s`` at its start, ΔS from the speed the spindle last reached
-  (a feed move reaches its speed, ``M5`` reaches 0; a reversal M3 <-> M4 is 2·S): "spindle";
+  |ΔS| / ``spindle_accel_rpm_s`` + ``spindle_settle_s`` at its start, ΔS from the speed the
+  spindle last reached (a feed move reaches its speed, ``M5`` reaches 0; a reversal M3 <-> M4
+  is 2·S): "spindle".  With ``spindle_wait = "next_move"`` the first move of any kind (G0 too)
+  after the block that changed the speed waits, for the speed commanded before it (the block
+  with the ``M3``/``S`` word moves at once, the spindle running up meanwhile; a controller that
+  checks "speed reached" before the next block, as the NIST Hurco's logs show);
 * ``M0``: ``program_stop_s`` (the operator's restart), "other"; ``M1`` likewise when
   ``optional_stop`` is on, and nothing at all when it is off;
 * ``M7``/``M8``/``M9``: ``coolant_s``, "other";
-* ``program_start_s`` before the first block and ``program_end_s`` at the end (at M2/M30,
-  or after the last block of a program without one), "other".
+* ``program_start_s`` before the first block (its held set-points carry line
+  :data:`PROGRAM_START_LINE` = 0, no line of the file: the time from cycle start to the first
+  block, as MTConnect logs count it) and ``program_end_s`` at the end (at M2/M30, or after
+  the last block of a program without one), "other".
 
 A machine function whose time is 0 is no event: the path does not stop there (the EVENT
 block then counts as a zero-length block), so a machine without ``[cycle]`` times gives
@@ -45,6 +51,8 @@ MACHINE_FUNCTIONS = {
     "M7": ("coolant_s", "other"), "M8": ("coolant_s", "other"), "M9": ("coolant_s", "other"),
 }
 _END_CODES = ("M2", "M02", "M30")
+#: NC line of the program start's hold: 0, before the first line of the file.
+PROGRAM_START_LINE = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,6 +64,8 @@ class EventTimes:
 
     tool_change_s: float = 0.0
     spindle_accel_rpm_s: float | None = None
+    spindle_settle_s: float = 0.0
+    spindle_wait: str = "feed"
     spindle_stop_s: float = 0.0
     program_stop_s: float = 0.0
     optional_stop: bool = False
@@ -89,23 +99,31 @@ class EventTimes:
 
 
 def spindle_waits(blocks, feed_move: np.ndarray, spindle_stop: np.ndarray,
-                  times: EventTimes) -> list[tuple[int, float, float]]:
-    """The waits for the spindle: ``(block index, hold s, commanded rpm)`` of each feed move that
-    starts with the spindle not at its commanded speed.
+                  times: EventTimes, rapid_move: np.ndarray | None = None) -> list[tuple[int, float, float]]:
+    """The waits for the spindle: ``(block index, hold s, commanded rpm)`` of each move that
+    starts with the spindle not at the speed it must have (module docstring).
 
-    ``feed_move`` (B,) bool: the blocks that cut (G1/G2/G3/spline with length); ``spindle_stop``
-    (B,) bool: the M5 EVENT blocks (the spindle is at 0 after them).  Rapids neither wait nor
-    change the speed reached.  None without ``spindle_accel_rpm_s``.
+    ``feed_move`` (B,) bool: the blocks that cut (G1/G2/G3/spline with length); ``rapid_move``
+    (B,) bool: the G0 blocks with length (used with ``spindle_wait = "next_move"`` only);
+    ``spindle_stop`` (B,) bool: the M5 EVENT blocks (the spindle is at 0 after them).  With
+    ``"feed"`` rapids neither wait nor change the speed reached, and a feed move needs its own
+    block's speed; with ``"next_move"`` every move needs the speed commanded before its block.
+    The hold is |ΔS| / ``spindle_accel_rpm_s`` + ``spindle_settle_s``.  None without
+    ``spindle_accel_rpm_s``.
     """
     accel = times.spindle_accel_rpm_s
     if accel is None:
         return []
-    idx = np.flatnonzero(feed_move | spindle_stop)
+    next_move = times.spindle_wait == "next_move"
+    moves = feed_move | rapid_move if next_move and rapid_move is not None else feed_move
+    idx = np.flatnonzero(moves | spindle_stop)
     if not idx.size:
         return []
-    rpm = np.fromiter((blocks[i].modal.spindle_rpm for i in idx.tolist()), float, idx.size)
+    own = idx - 1 if next_move else idx  # the block whose commanded speed the move needs
+    rpm = np.fromiter((blocks[i].modal.spindle_rpm if i >= 0 else 0.0 for i in own.tolist()), float, idx.size)
     rpm[spindle_stop[idx]] = 0.0
     reached = np.concatenate([[0.0], rpm[:-1]])
-    wait = feed_move[idx] & (rpm != reached) & (rpm != 0.0)
-    return [(int(i), abs(float(r) - float(p)) / accel, float(r))
+    wait = moves[idx] & (rpm != reached) & (rpm != 0.0)
+    settle = times.spindle_settle_s
+    return [(int(i), abs(float(r) - float(p)) / accel + settle, float(r))
             for i, r, p in zip(idx[wait].tolist(), rpm[wait].tolist(), reached[wait].tolist())]

@@ -87,7 +87,7 @@ class PathEvent:
     ``kind``: "dwell" (G4), "stop" (M0, or M1 with the optional-stop switch on: see ``code``),
     "program_end" (M2/M30, or the end of a program without one: ``code`` ""), "machine" (a
     machine function of an EVENT block: ``code`` "M6", "M5", "M8" ...), "spindle" (a feed
-    move waits for the spindle: ``code`` "S<rpm>"), "program_start", or "exact_stop" (G9/G60
+    move waits for the spindle: ``code`` "S<rpm>"), "program_start" (``line`` 0), or "exact_stop" (G9/G60
     on a block that ends inside a spline element; exact stops at element ends are joint flags).
     ``dwell_s``: how long the set-point is held here, s (0: none); ``category``: what that
     time is, one of :data:`controller.path.events.CATEGORIES` ("" for exact stops).

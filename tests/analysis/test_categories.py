@@ -79,6 +79,23 @@ def test_first_feed_move_after_m3_waits_for_the_spindle_and_rapids_do_not():
     assert [e.dwell_s for e in rev.path.events if e.kind == "spindle"] == [1.0, 2.0, 1.0]
 
 
+def test_next_move_spindle_waits_hold_the_first_move_after_the_m3_block_with_the_settle_time():
+    """spindle_wait = "next_move" (the NIST Hurco): the G0 carrying M3 moves at once, the next move
+    (a G0 too) waits |ΔS|/accel + spindle_settle_s; M5 then the next M3 block start from 0 again."""
+    text = ("G21 G90\nG0 X10 Y0 Z50 S12000 M3\nG0 Z5 M8\nG1 Z0 F600\nG1 X40\nG0 Z50\nM5\n"
+            "G0 X0 S6000 M3\nG0 Z5\nG1 Z0\nM30\n")
+    m = _machine("cycle.spindle_wait=next_move", "cycle.spindle_settle_s=0.5", accel=4000.0)
+    run = _run(text, m)
+    waits = [e for e in run.path.events if e.kind == "spindle"]
+    assert [(e.line, e.code, e.dwell_s) for e in waits] == [(3, "S12000", 12000 / 4000.0 + 0.5),
+                                                            (9, "S6000", 6000 / 4000.0 + 0.5)]
+    assert waits[0].s_mm == pytest.approx(float(np.linalg.norm([10, 0, 50])))  # after the M3 block's G0
+    assert _cat(run)["spindle"] == pytest.approx(3.5 + 2.0, abs=1e-12)
+    # the same program in "feed" mode: the G1s wait for their own block's speed, without the G0s
+    feed = _run(text, _machine("cycle.spindle_settle_s=0.5", accel=4000.0))
+    assert [(e.line, e.dwell_s) for e in feed.path.events if e.kind == "spindle"] == [(4, 3.5), (10, 2.0)]
+
+
 def test_m1_is_off_by_default_and_stops_with_the_switch():
     text = BASE.format(event="M1")
     off = _run(text, _machine("cycle.program_stop_s=4"))

@@ -64,6 +64,8 @@ def test_dwells_of_the_path_events_in_whole_cycles():
     assert [(d.s_mm, d.cycles, d.category) for d in dwells(events, T) if d.category != "dwell"] == [
         (0.0, 500, "other"), (path.length_mm, 1500, "other")]
     assert [d for d in holds if d.category != "dwell"] == []  # kx10 counts neither
+    # the program start is before the first line (line 0, as MTConnect logs count it), M30 on its own
+    assert [d.line for d in dwells(events, T) if d.category != "dwell"] == [0, PROGRAM.splitlines().index("M30") + 1]
 
 
 def test_holds_on_one_row_keep_their_order_and_categories():

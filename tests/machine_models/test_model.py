@@ -422,8 +422,8 @@ override_values = st.one_of(
 @settings(max_examples=300, deadline=None, derandomize=True)
 @given(st.lists(st.tuples(st.sampled_from(NUMERIC_KEYS), override_values), min_size=1, max_size=3))
 def test_random_numeric_overrides_load_or_raise_machine_config_error(pairs):
-    # controller (13: curv_effect_on_path_jerk, MD20603, joined), axes (7: rapid_mm_s joined), drives, [cycle]
-    assert len(NUMERIC_KEYS) == 13 + 3 * 7 + 3 * 4 + 8
+    # controller (13: curv_effect_on_path_jerk, MD20603, joined), axes (7: rapid_mm_s joined), drives, [cycle] (9: spindle_settle_s joined)
+    assert len(NUMERIC_KEYS) == 13 + 3 * 7 + 3 * 4 + 9
     overrides = [f"{key}={value}" for key, value in pairs]
     try:
         m = load_machine("kx10", overrides)

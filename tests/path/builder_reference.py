@@ -143,20 +143,22 @@ def _cycle_events(blocks, groups, events, block_s, length_mm, times) -> list[Pat
     out = []
     if times.spindle_accel_rpm_s is not None:
         reached = 0.0
+        next_move = times.spindle_wait == "next_move"
         for group in groups:
             for i in range(group.first, group.last + 1):
                 b = blocks[i]
                 if b.motion is Motion.EVENT and b.stop_code.upper() in ("M5", "M05"):
                     reached = 0.0
-                elif group.kind in ("line", "arc", "spline") and b.motion is not Motion.RAPID:
-                    rpm = b.modal.spindle_rpm
+                elif group.kind in ("line", "arc", "spline") and (next_move or b.motion is not Motion.RAPID):
+                    # "next_move": the speed commanded before this block; "feed": this block's
+                    rpm = (blocks[i - 1].modal.spindle_rpm if i > 0 else 0.0) if next_move else b.modal.spindle_rpm
                     if rpm != reached and rpm != 0.0:
                         out.append(PathEvent("spindle", float(block_s[i]), i, b.line,
-                                             abs(rpm - reached) / times.spindle_accel_rpm_s, f"S{abs(rpm):g}",
-                                             "spindle"))
+                                             abs(rpm - reached) / times.spindle_accel_rpm_s + times.spindle_settle_s,
+                                             f"S{abs(rpm):g}", "spindle"))
                     reached = rpm
     if blocks and times.program_start_s > 0:
-        out.append(PathEvent("program_start", 0.0, 0, blocks[0].line, times.program_start_s, "", "other"))
+        out.append(PathEvent("program_start", 0.0, 0, 0, times.program_start_s, "", "other"))  # line 0: before the first
     if blocks and times.program_end_s > 0 and not any(ev.kind == "program_end" for ev in events):
         out.append(PathEvent("program_end", length_mm, len(blocks) - 1, blocks[-1].line, times.program_end_s,
                              "", "other"))

@@ -232,3 +232,14 @@ def test_s_is_the_sum_of_the_line_lengths(blocks):
     np.testing.assert_allclose(table.length_mm, lengths, rtol=1e-12, atol=0)
     np.testing.assert_allclose(table.s_start_mm, exact_starts, rtol=1e-12, atol=0)
     assert path.length_mm == pytest.approx(math.fsum(lengths), rel=1e-12, abs=0)
+
+
+@pytest.mark.parametrize("wait", ["feed", "next_move"])
+def test_spindle_waits_match_the_reference_in_both_modes(wait):
+    """M3/M4/S/M5 between G0, G1 and arcs, zero-length moves and an M3 on a motion block."""
+    text = ("G21 G90\nG0 X10 Y0 Z50 S12000 M3\nG0 Z5 M8\nG1 Z0 F600\nG1 X40\nS8000\nG0 X40\nG2 X50 Y10 R10\n"
+            "M4\nG1 X60\nG0 Z50\nM5\nM9\nM1\nT2 M6\nG0 X0 S6000 M3\nG0 Z5\nG1 Z0\nS6000\nG1 X5\nM30\n")
+    blocks = read_program("t.nc", text=text, dialect="fanuc").blocks
+    machine = load_machine("kx10", [f"cycle.spindle_wait={wait}", "cycle.spindle_settle_s=0.75"])
+    assert_same_as_reference(blocks, PathSettings.from_machine(machine))
+    assert sum(ev.kind == "spindle" for ev in build_path(blocks, PathSettings.from_machine(machine)).events) >= 3
