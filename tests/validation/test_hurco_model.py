@@ -6,8 +6,12 @@ import re
 import tomllib
 from pathlib import Path
 
+import pytest
+
+from controller.validation.compare import validate
 from machine_models import load_machine, machine_from_dict
 from machine_models.model import list_machines
+from tests.validation.synthetic import NIST, needs_nist
 
 TOML = Path(__file__).resolve().parents[2] / "machine_models" / "hurco_vmx24.toml"
 SOURCES = re.compile(r"NIST logs|estimate|fitted on", re.IGNORECASE)
@@ -48,3 +52,13 @@ def test_it_takes_overrides_and_round_trips():
     assert changed.axes.x.max_accel_mm_s2 == 1500 and changed.axes.x.transition_jerk_mm_s3 is None
     again = machine_from_dict(tomllib.loads(m.to_toml()))
     assert again.to_dict() == m.to_dict()
+
+
+@needs_nist
+@pytest.mark.parametrize("program", ["box_op2_front", "box_op3_back"])
+def test_the_calibrated_model_predicts_the_nist_runs_within_2_percent(program):
+    """Acceptance of issue 14: vcnc validate with hurco_vmx24 within 2 % of the measured median."""
+    v = validate(NIST / f"{program}.NC", sorted(NIST.glob(f"{program}.run*.shdr.txt")), "hurco_vmx24")
+    assert len(v.compared) == 3 and abs(v.cycle_time_error_pct) < 2.0
+    cats = v.by_category()  # every event category is predicted, not only the moves
+    assert all(cats[k]["predicted_s"] > 0 for k in ("feed", "rapid", "tool_change", "spindle", "other"))
