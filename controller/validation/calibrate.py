@@ -60,6 +60,11 @@ from machine_models import MachineModel, machine_from_dict
 SEARCH_FACTOR = 10.0
 #: Relative finite-difference step of the Jacobian (of the key's value).
 DIFF_STEP = 1e-3
+#: Least finite-difference step of a hold time (a ``cycle.*_s`` key), in IPO cycles: a hold is a
+#: whole number of cycles (:func:`controller.ipo.setpoints.dwells` rounds it), so a step of a
+#: fraction of a cycle changes the block times by 0 or 1 cycle (a zero or a wrong slope, and the
+#: key is never moved); over 10 cycles the rounding is at most 1 cycle, 10 % of the step.
+HOLD_STEP_CYCLES = 10
 #: Simulations per program allowed by default (each least_squares evaluation is one per program).
 MAX_EVALUATIONS = 60
 #: Significant digits of a fitted value as written and reported.
@@ -339,6 +344,11 @@ def _sigma(jac: np.ndarray, s2: float, scale: np.ndarray) -> tuple[float, ...]:
     return tuple(float(v) for v in sigma)
 
 
+def _is_hold_time(key: FitKey) -> bool:
+    """A key of the ``[cycle]`` table in seconds: a hold of the set-point, whole IPO cycles."""
+    return all(k.startswith("cycle.") and k.endswith("_s") for k in key.keys)
+
+
 def calibrate(cases: Sequence[Case], base: MachineModel, fit: Sequence[str], *, max_evaluations: int = MAX_EVALUATIONS,
               diff_step: float = DIFF_STEP, progress: Progress | None = None) -> Calibration:
     """Fit the keys ``fit`` (``KEY`` or ``KEY=LO:HI``) to the cases' block times (module docstring).
@@ -354,7 +364,8 @@ def calibrate(cases: Sequence[Case], base: MachineModel, fit: Sequence[str], *, 
     max_evaluations : int
         Residual evaluations allowed (each is one simulation per program and override pattern).
     diff_step : float
-        Relative finite-difference step of the Jacobian.
+        Relative finite-difference step of the Jacobian (of a hold time: at least
+        :data:`HOLD_STEP_CYCLES` IPO cycles).
     progress : callable(evaluation, stage), optional
         Called as the simulations go.
 
@@ -389,8 +400,10 @@ def calibrate(cases: Sequence[Case], base: MachineModel, fit: Sequence[str], *, 
         return cache[token]
 
     before = residuals(x0)
+    steps = np.array([max(diff_step, HOLD_STEP_CYCLES * base.ipo_cycle_s / s) if _is_hold_time(k) else diff_step
+                      for k, s in zip(keys, scale)])
     result = least_squares(residuals, x0, bounds=(lower, upper), loss="soft_l1", f_scale=f_scale,
-                           diff_step=diff_step, x_scale=np.ones_like(x0), max_nfev=max_evaluations, method="trf")
+                           diff_step=steps, x_scale=np.ones_like(x0), max_nfev=max_evaluations, method="trf")
     values = tuple(_round(float(v)) for v in result.x * scale)
     u_final = np.array(values) / scale
     after = residuals(u_final)

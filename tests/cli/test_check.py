@@ -50,7 +50,7 @@ def test_a_path_outside_the_travel_is_reported_with_its_line(tmp_path, capsys):
 
 def test_user_text_is_printed_as_typed(tmp_path, capsys):
     prog = tmp_path / "[bold]x[red] :b:.mpf"
-    prog.write_text("G1 X1 F100\nG54\n")
+    prog.write_text("G1 X1 F100\nL54\n")  # L54: a warned no-op (G54 is a modelled work offset now)
     assert main(["check", str(prog)]) == 0
     out = capsys.readouterr().out
     assert str(prog) + ": 1 blocks" in out and out.count("[bold]x[red] :b:.mpf") >= 2  # title and warning

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 
 import pytest
 
-from controller.validation.calibrate import CalibrationError, calibrate, fitted_toml, load_case, parse_fit_keys
+from controller.validation.calibrate import DIFF_STEP, CalibrationError, calibrate, fitted_toml, load_case, parse_fit_keys
 from machine_models import load_machine, machine_from_dict
 from tests.validation.synthetic import simulated_log
 
@@ -107,3 +108,20 @@ def test_a_key_the_times_do_not_depend_on_has_no_uncertainty(case_files):
     assert accel["fitted"] == pytest.approx(1500.0, rel=1e-3) and accel["sigma"] < 0.01 * 1500
     assert knee["sigma"] == float("inf") and knee["fitted"] == knee["base"]
     assert "not determined by the block times" in cal.toml_text()
+
+
+def test_a_hold_time_is_recovered_from_a_start_below_one_ipo_cycle_per_step(tmp_path):
+    """A tool change of 5 s fitted from 0.5 s: a relative step of 1e-3 would be 0.25 IPO cycle (a
+    hold is whole cycles), a zero slope that never moves the key; the step is at least
+    HOLD_STEP_CYCLES cycles, so the fit finds it to within a cycle."""
+    prog = tmp_path / "tc.nc"
+    prog.write_text(PROGRAM.replace("G0 Z10.\n", "G0 Z10.\nT2 M6\n"))
+    true = load_machine("kx10", ["cycle.tool_change_s=5"])
+    text, _ = simulated_log(prog, true)
+    log = tmp_path / "tc.shdr"
+    log.write_text(text)
+    base = load_machine("kx10", ["cycle.tool_change_s=0.5"])
+    assert 0.5 * DIFF_STEP < base.ipo_cycle_s  # the plain relative step would not see the hold
+    cal = calibrate([load_case(prog, [log], base)], base, ["cycle.tool_change_s"])
+    (row,) = cal.rows()
+    assert row["fitted"] == pytest.approx(5.0, abs=base.ipo_cycle_s) and math.isfinite(row["sigma"])
