@@ -44,7 +44,7 @@ def check(
     from machine_models import load_machine
 
     model = load_machine(machine, set_ or ())
-    prog = _read_with_progress(read_program, program, dialect, loop_limit)
+    prog = _read_with_progress(read_program, program, dialect, loop_limit, model)
     from controller.path import PathSettings, build_path
     from controller.path.travel import travel_excesses
 
@@ -80,8 +80,11 @@ def check(
     print_warnings(prog, all_warnings)
 
 
-def _read_with_progress(read_program, program, dialect, loop_limit):
-    """read_program under a progress bar (percent of the file, lines executed) on long programs."""
+def _read_with_progress(read_program, program, dialect, loop_limit, model):
+    """read_program under a progress bar (percent of the file, lines executed) on long programs, in
+    the machine's frame (its start position and work offsets, as simulate reads it)."""
+    from controller.nc import MachineFrame
+
     from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("reading"), BarColumn(), TaskProgressColumn(), TextColumn("{task.fields[lines]} lines"),
@@ -92,7 +95,8 @@ def _read_with_progress(read_program, program, dialect, loop_limit):
             bar.update(task, completed=done, total=max(total, 1), lines=lines)
 
         extra = {} if loop_limit is None else {"loop_limit": loop_limit}
-        return read_program(program, dialect=dialect, progress=progress, **extra)
+        return read_program(program, dialect=dialect, progress=progress, start_mm=tuple(model.start_mm),
+                            frame=MachineFrame.from_setup(model.setup), **extra)
 
 
 def print_warnings(prog, all_warnings: bool = False) -> None:

@@ -53,7 +53,7 @@ def path_command(
     loop_limit: LoopLimitOption = None,
 ) -> None:
     """Build the path the controller makes of PROGRAM: lines, arcs, splines by arc length."""
-    from controller.nc import read_program
+    from controller.nc import MachineFrame, read_program
     from controller.path import PathSettings, build_path
 
     if export is not None:
@@ -63,7 +63,8 @@ def path_command(
     model = load_machine(machine, set_ or ())
     settings = PathSettings.from_machine(model)
     extra = {} if loop_limit is None else {"loop_limit": loop_limit}
-    prog = read_program(program, dialect=dialect, **extra)
+    prog = read_program(program, dialect=dialect, start_mm=tuple(model.start_mm),
+                        frame=MachineFrame.from_setup(model.setup), **extra)  # the frame simulate uses
     path = build_path(prog.blocks, settings)
     print_summary(path, prog.file, settings)
     if not path.length_mm > 0 and (export is not None or plot is not None or error):

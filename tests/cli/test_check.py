@@ -89,3 +89,12 @@ def test_endless_loops_are_errors_within_2_s(tmp_path, capsys, text, name):
     err = capsys.readouterr().err
     assert err.count("error: endless loop") == 1 and f"{name}:" in err
     assert cpu_s < 2.0
+
+
+def test_check_builds_the_path_in_the_machines_frame(tmp_path, capsys):
+    """check reads the program as simulate does: the work offsets of the model (or --set) shift it."""
+    prog = tmp_path / "wo.nc"
+    prog.write_text("G0 G90 G54 X1. Y1.\nG1 X2. F100.\n")
+    assert main(["check", str(prog), "--set", "work_offsets.G54=[100.0, 50.0, 0.0]"]) == 0
+    out = capsys.readouterr().out
+    assert "X 0.0000 .. 102.0000" in out and "Y 0.0000 .. 51.0000" in out
