@@ -36,10 +36,6 @@ class FoldTable(Table):
     instead of cutting it with an ellipsis, unless a column asks otherwise."""
 
     def add_column(self, *args, overflow: str = "fold", **kwargs) -> None:
-        header = args[0] if args else kwargs.get("header", "")
-        if isinstance(header, str) and header and "min_width" not in kwargs:
-            # a header folds between its words, never inside one: the long cells fold instead
-            kwargs["min_width"] = max(len(word) for word in header.split())
         super().add_column(*args, overflow=overflow, **kwargs)
 
 

@@ -87,7 +87,7 @@ def print_validation(v, console) -> None:
     console.print(t)
     runs = FoldTable(title="runs (s)", header_style="bold")
     for col in ("log#run", "measured", "predicted", "error %", "feed override", "used"):
-        runs.add_column(col, justify="left" if col == "log#run" else "right", no_wrap=col == "log#run")
+        runs.add_column(col, justify="left" if col == "log#run" else "right")
     for r in d["runs"]:
         ovr = f"{r['feed_override_start_pct']:g} %" + (f", {r['feed_override_changes']} changes"
                                                       if r["feed_override_changes"] else "")

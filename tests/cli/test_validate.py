@@ -66,3 +66,15 @@ def test_an_unwritable_output_is_exit_3(tmp_path, files, capsys):
     blocker.write_text("x")
     assert main(["validate", str(prog), str(log), "--out", str(blocker / "sub")]) == 3
     assert "cannot write" in capsys.readouterr().err
+
+
+def test_the_tables_fit_80_columns_with_whole_header_words(tmp_path, files, capsys, monkeypatch):
+    prog, log, _ = files
+    monkeypatch.setenv("COLUMNS", "80")
+    long_log = tmp_path / "box_op2_front_with_a_long_name.run10.shdr.txt"  # a NIST-like log name
+    long_log.write_text(log.read_text())
+    assert main(["validate", str(prog), str(long_log), "-m", "kx10"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert max(len(line) for line in lines) <= 80
+    header = next(line for line in lines if "log#run" in line)
+    assert all(word in header for word in ("measured", "predicted", "error %", "used"))
