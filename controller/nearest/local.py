@@ -65,7 +65,9 @@ def local_window_mm(points_mm: np.ndarray, curve: Curve, s_home_mm: np.ndarray) 
     s = curve.s_mm
     s_home = np.clip(np.asarray(s_home_mm, dtype=float).reshape(-1), s[0], s[-1])
     k = np.clip(np.searchsorted(s, s_home, side="right") - 1, 0, max(s.size - 2, 0))
-    neighbours = np.maximum(s_home - s[k], s[np.minimum(k + 1, s.size - 1)] - s_home)
+    # a few ulps past the home segment's ends, so that rounding of s_h ± W never drops a neighbour
+    ulps = 4.0 * np.spacing(max(abs(float(s[-1])), abs(float(s[0])), 1.0))
+    neighbours = np.maximum(s_home - s[k], s[np.minimum(k + 1, s.size - 1)] - s_home) + ulps
     return np.maximum(LOCAL_REACH * np.sqrt(norm2(p - home_points(curve, s_home))), neighbours)
 
 

@@ -165,3 +165,18 @@ def test_ordered_homes_follow_the_path_where_a_point_is_nearer_to_another_pass()
     home = ordered_homes(cam, path)
     np.testing.assert_allclose(home, [1.0, 2.0, 3.0, 4.0, 5.0], atol=1e-12)
     np.testing.assert_allclose(project_local(cam, path, home).distance_mm, [0, 0, 0.04, 0, 0], atol=1e-12)
+
+
+def test_the_window_holds_both_neighbours_of_the_home_segment_whatever_the_rounding():
+    """A line and its return pass, the return a few µm nearer: a point 1 mm beside the first pass
+    has W = max(3 mm, its segment) and must see the neighbour segment, also where s_h + W rounds
+    to just below the segment's end (45 of these 9000 points missed it before the ulp margin)."""
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        length = rng.uniform(0.5, 20.0)
+        pts = np.array([[0.0, 0.0, 0.0], [length, 0.0, 0.0], [0.0, 0.0, 0.0]]) + rng.uniform(-0.01, 0.01, (3, 3))
+        curve = Curve.from_points(pts)
+        home = rng.uniform(0.0, curve.s_mm[1], 30)
+        q = np.array([point_at(pts, curve.s_mm, h) for h in home]) + np.array([0.0, 0.0, 1.0]) * rng.choice([-1, 1], (30, 1))
+        np.testing.assert_allclose(project_local(q, curve, home).distance_mm, brute_local(q, pts, home), rtol=0,
+                                   atol=1e-9)
