@@ -177,6 +177,7 @@ def test_the_window_holds_both_neighbours_of_the_home_segment_whatever_the_round
         pts = np.array([[0.0, 0.0, 0.0], [length, 0.0, 0.0], [0.0, 0.0, 0.0]]) + rng.uniform(-0.01, 0.01, (3, 3))
         curve = Curve.from_points(pts)
         home = rng.uniform(0.0, curve.s_mm[1], 30)
-        q = np.array([point_at(pts, curve.s_mm, h) for h in home]) + np.array([0.0, 0.0, 1.0]) * rng.choice([-1, 1], (30, 1))
+        side = np.array([0.0, 0.0, 1.0]) * rng.choice([-1, 1], (30, 1))
+        q = np.array([point_at(pts, curve.s_mm, h) for h in home]) + side
         np.testing.assert_allclose(project_local(q, curve, home).distance_mm, brute_local(q, pts, home), rtol=0,
                                    atol=1e-9)
