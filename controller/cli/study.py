@@ -27,15 +27,16 @@ def paper(
     figures: Annotated[Optional[Path], typer.Option("--figures", metavar="DIR", help="figures folder (default "
                                                                                        "DIR/figures)")] = None,
     programs: Annotated[Optional[Path], typer.Option(
-        "--programs", metavar="DIR", help="folder of testpiece_{linear,bspline,cspline}.mpf (default: written into "
-                                          "DIR/programs, vcnc testpiece's defaults)")] = None,
+        "--programs", metavar="DIR", help="folder of testpiece[_paper]_{linear,bspline,cspline}.mpf (default: "
+                                          "written into DIR/programs, vcnc testpiece's defaults)")] = None,
     machine: MachineOption = DEFAULT_MACHINE,
     workers: Annotated[Optional[int], typer.Option("--workers", metavar="N",
                                                    help="parallel processes per comparison")] = None,
 ) -> None:
-    """Compensate the test piece (BSPLINE, CSPLINE; 10, 25, 50 µm), compare linear, original and
-    compensated programs on the machine for look-ahead 20 and 100 (CAM reference: the linear
-    program's points), print the table and write study.csv / study.json / figures.
+    """On the standard and the paper test piece: compensate BSPLINE and CSPLINE at 10, 25, 50 µm,
+    make the G1 points' G642 and COMPCAD + G642 variants (CTOL = ε), compare all on the machine
+    for look-ahead 20 and 100 (CAM reference: the linear program's points; times are motion
+    times, the spindle run-up excluded), print the table and write study.csv / study.json / figures.
 
     Works from any folder and writes only under --out (and --figures if given).  The same as
     ``python -m controller.study.paper``; see programs/README.md, "The study"."""

@@ -2,24 +2,28 @@
 
 Msaddek et al. (2018) compensate BSPLINE and CSPLINE errors by node insertion and leave open
 whether the compensation costs cycle time and changes surface quality.  This module answers it
-for vcnc's test piece, in one deterministic command that works from any folder and writes only
+for vcnc's two test pieces (``vcnc testpiece --piece standard|paper``: CAM chords up to 1 mm and
+up to 8 mm) against what a process engineer runs on an 840D (the G1 points in G642, and with
+COMPCAD + G642), in one deterministic command that works from any folder and writes only
 under its ``--out`` folder (``vcnc study paper --out DIR``); the repository's own results are
 made with ``python -m controller.study.paper --out programs/study --figures docs/study
 --programs programs``.
 
 Steps:
 
-0. without ``--programs``, write the test piece (``vcnc testpiece``'s defaults) into
+0. without ``--programs``, write both test pieces (``vcnc testpiece --piece P``'s defaults) into
    ``OUT/programs/``;
-1. compensate ``testpiece_bspline.mpf`` and ``testpiece_cspline.mpf`` (from ``--programs``,
-   default ``OUT/programs/``) at every tolerance (10, 25, 50 µm) with the machine's path settings:
-   ``OUT/testpiece_<kind>_comp<µm>.mpf``;
-2. for every tolerance and look-ahead buffer (``controller.lookahead_blocks`` = 20 and 100) run
-   :func:`controller.study.comparison.compare` of linear, BSPLINE, compensated BSPLINE, CSPLINE and
-   compensated CSPLINE, with the **linear program's points as the CAM reference**;
-   ``OUT/compare_tol<µm>_la<n>/comparison.json`` keeps each comparison as ``vcnc compare``
+1. per piece, compensate ``testpiece[_paper]_{bspline,cspline}.mpf`` (from ``--programs``,
+   default ``OUT/programs/``) at every tolerance ε (10, 25, 50 µm) with the machine's path
+   settings: ``OUT/testpiece[_paper]_<kind>_comp<µm>.mpf``; and write the linear program with
+   its ``SOFT G64`` replaced by ``SOFT G642 CTOL=ε`` and ``SOFT COMPCAD G642 CTOL=ε``
+   (:data:`LINEAR_MODAL_WORDS`): ``OUT/testpiece[_paper]_linear_{g642,compcad}_tol<µm>.mpf``;
+2. per piece, tolerance and look-ahead buffer (``controller.lookahead_blocks`` = 20 and 100) run
+   :func:`controller.study.comparison.compare` of the seven programs of :data:`VARIANTS`, with
+   **the piece's linear program's points as the CAM reference**;
+   ``OUT/compare[_paper]_tol<µm>_la<n>/comparison.json`` keeps each comparison as ``vcnc compare``
    writes it;
-3. one row per program × tolerance × look-ahead (:data:`ROW_KEYS`) -> ``OUT/study.csv``,
+3. one row per piece × program × tolerance × look-ahead (:data:`ROW_KEYS`) -> ``OUT/study.csv``,
    ``OUT/study.json`` and the printed table (``OUT/study.md``);
 4. figures: cycle time against Er, the critical zones before/after (the paper's Fig. 9) and the
    feed along the path, original against compensated (``--figures``, default ``OUT/figures``;
@@ -35,7 +39,14 @@ against its first program (here the linear one, so it is almost Er); the study's
 is the paper's E.  The surface numbers are **proxies, not roughness**
 (:mod:`controller.analysis.surface`).
 
-The uncompensated programs do not depend on the tolerance: they are simulated again in every
+**Motion time** (``motion_time_s``) is the feed + rapid time of ``cycle_time_by_category_s``:
+the cycle time without the holds that are not motion (every test piece starts the spindle,
+``S24000 M3``, an 8 s run-up hold on kx10, ``hold_time_s``).  The Δt % columns compare motion
+times, of each ε variant against the program it was made from (:data:`BASE_VARIANT`: the
+compensated spline against the original spline, G642 and COMPCAD + G642 against G1 + G64) and of
+every program against G1 + G64; ``cycle_time_s`` stays in the rows.
+
+The programs made without ε do not depend on the tolerance: they are simulated again in every
 tolerance case and the study checks that they give identical numbers (a determinism check),
 then prints them once per look-ahead.  Nothing in the outputs depends on the wall clock; the run
 time goes to stderr only.
@@ -45,6 +56,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 import time
 from collections.abc import Sequence
@@ -63,11 +75,13 @@ from controller.nc import read_program
 from controller.path import PathSettings, build_path
 from controller.study.comparison import compare
 from controller.study.paper_figures import figures
+from controller.planner import LimitReason
 from controller.study.paper_spec import (
-    FIGURE_TOLERANCE_MM, KINDS, LOOKAHEAD_BLOCKS, LOOKAHEAD_KEY, SIDE_LOOKAHEADS, TOLERANCES_MM, VARIANTS,
-    StudyCase, StudyResult, compensated_name, tolerance_um,
+    BASE_VARIANT, FIGURE_TOLERANCE_MM, KINDS, LINEAR_MODAL_WORDS, LOOKAHEAD_BLOCKS, LOOKAHEAD_KEY,
+    SIDE_LOOKAHEADS, TOLERANCES_MM, VARIANT_LABELS, VARIANTS, StudyCase, StudyResult, compensated_name,
+    depends_on_tolerance, interpolation, modal_variant_name, motion_time_s, tolerance_um,
 )
-from controller.study.testpiece import MODES, TestPieceSpec, write_programs
+from controller.study.testpiece import MODES, PIECES, piece_spec, program_name, write_programs
 from machine_models import load_machine
 
 #: Default results folder (relative to the working directory) and the figures' subfolder of it.
@@ -85,20 +99,22 @@ METRIC_KEYS = (
     "rms_total_error_mm", "cruise_feed_cv", "axis_acc_rms_mm_s2", "axis_jerk_rms_mm_s3", "acc_sign_changes",
     "curvature_jumps", "tangent_breaks", "blocks", "path_length_mm", "limit_violations",
 )
-#: Share of the run time each limit binds the velocity-limit curve (analysis.feed.binding_time_share).
-BINDING_KEYS = ("feed", "centripetal_jerk", "centripetal_accel", "knee", "lookahead", "stop")
+#: Share of the run time each limit binds the velocity-limit curve (analysis.feed.binding_time_share):
+#: every planner limit (:class:`controller.planner.LimitReason`, its names in lower case).
+BINDING_KEYS = tuple(r.name.lower() for r in LimitReason)
 ROW_KEYS = (
-    ("variant", "interpolation", "compensated", "tolerance_um", "lookahead_blocks", "program")
+    ("piece", "variant", "label", "interpolation", "compensated", "tolerance_um", "lookahead_blocks", "program")
     + METRIC_KEYS
-    + ("max_e_mm", "rms_e_mm", "cycle_time_vs_uncompensated_pct", "cycle_time_vs_linear_pct", "time_below_10pct_s",
-       "path_max_curvature_1_mm", "path_min_radius_mm")
+    + ("motion_time_s", "hold_time_s", "max_e_mm", "rms_e_mm", "motion_time_vs_base_pct", "motion_time_vs_linear_pct",
+       "time_below_10pct_s", "path_max_curvature_1_mm", "path_min_radius_mm")
     + tuple(f"binding_share_{k}" for k in BINDING_KEYS)
 )
 
 
 def make_compensated(source_dir: Path, out_dir: Path, tolerances_mm: Sequence[float],
-                     machine: str = "kx10") -> tuple[dict[tuple[str, float], Path], list[dict[str, Any]]]:
-    """Compensate the BSPLINE and CSPLINE test pieces at every tolerance.
+                     machine: str = "kx10", piece: str = "standard",
+                     ) -> tuple[dict[tuple[str, float], Path], list[dict[str, Any]]]:
+    """Compensate the BSPLINE and CSPLINE programs of ``piece`` at every tolerance.
 
     Returns ``{(kind, tolerance_mm): program path}`` and one summary dict per program (blocks,
     inserted points, Er of vcnc's path before and after, unresolved places).
@@ -107,11 +123,12 @@ def make_compensated(source_dir: Path, out_dir: Path, tolerances_mm: Sequence[fl
     out_dir.mkdir(parents=True, exist_ok=True)
     paths, summaries = {}, []
     for kind in KINDS:
-        source = source_dir / f"testpiece_{kind}.mpf"
+        source = source_dir / program_name(kind, piece)
         if not source.is_file():
-            raise CncError(f"{source}: no such program (make it with `vcnc testpiece -o {source_dir}`)")
+            raise CncError(f"{source}: no such program (make it with `vcnc testpiece --piece {piece} "
+                           f"-o {source_dir}`)")
         for tol in tolerances_mm:
-            target = out_dir / compensated_name(kind, tol)
+            target = out_dir / compensated_name(kind, tol, piece)
             header = [f"; compensated by: python -m controller.study.paper (vcnc compensate {source.name} "
                       f"--tolerance {tol:g} -m {machine})  (vcnc {__version__})",
                       f"; node insertion after Msaddek et al. 2018, tolerance {tol:g} mm, machine {model.name}"]
@@ -119,13 +136,43 @@ def make_compensated(source_dir: Path, out_dir: Path, tolerances_mm: Sequence[fl
             atomic_write_bytes(target, result.output)
             paths[(kind, tol)] = target
             summaries.append({
-                "program": target.name, "source": source.name, "tolerance_um": tolerance_um(tol),
+                "piece": piece, "program": target.name, "source": source.name, "tolerance_um": tolerance_um(tol),
                 "blocks_before": result.blocks_before, "blocks_after": result.blocks_after,
                 "er_before_max_mm": result.er_before.max_mm, "er_after_max_mm": result.er_after.max_mm,
                 "er_before_rms_mm": result.er_before.rms_mm, "er_after_rms_mm": result.er_after.rms_mm,
                 "within_tolerance": result.within_tolerance, "unresolved": len(result.unresolved),
             })
     return paths, summaries
+
+
+#: The linear program's modal line that :func:`modal_variant_text` replaces.
+_G64_LINE = re.compile(r"^(N\d+ )SOFT G64$", re.MULTILINE)
+
+
+def modal_variant_text(linear_text: str, variant: str, tolerance_mm: float) -> str:
+    """The linear test piece's text with its ``SOFT G64`` line replaced by the modal words of
+    ``variant`` (:data:`LINEAR_MODAL_WORDS`) at tolerance ε = ``tolerance_mm`` (mm), and a header
+    comment saying so.  The points and every other block stay as they are."""
+    words = LINEAR_MODAL_WORDS[variant].format(tol=tolerance_mm)
+    text, n = _G64_LINE.subn(lambda m: m.group(1) + words, linear_text, count=1)
+    if n != 1:
+        raise CncError(f"linear test piece: no 'SOFT G64' block to replace by '{words}'")
+    return f"; study variant: SOFT G64 replaced by {words}\n" + text
+
+
+def make_modal_variants(linear: Path, out_dir: Path, tolerances_mm: Sequence[float],
+                        piece: str = "standard") -> dict[tuple[str, float], Path]:
+    """Write the G642 and COMPCAD + G642 variants of ``linear`` at every tolerance into ``out_dir``:
+    ``{(variant, tolerance_mm): program path}`` (:func:`modal_variant_text`)."""
+    text = linear.read_text()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {}
+    for variant in LINEAR_MODAL_WORDS:
+        for tol in tolerances_mm:
+            target = out_dir / modal_variant_name(variant, tol, piece)
+            atomic_write_text(target, modal_variant_text(text, variant, tol))
+            paths[(variant, tol)] = target
+    return paths
 
 
 def path_curvature(program: Path, machine: str = "kx10") -> dict[str, float]:
@@ -142,29 +189,35 @@ def path_curvature(program: Path, machine: str = "kx10") -> dict[str, float]:
     return {"path_max_curvature_1_mm": kmax, "path_min_radius_mm": 1.0 / kmax if kmax > 0 else math.inf}
 
 
-def test_piece_programs(folder: Path) -> list[Path]:
-    """Write the test piece programs (``vcnc testpiece`` with its defaults) into ``folder``."""
-    return write_programs(folder, TestPieceSpec(), MODES, f"vcnc testpiece -o {folder} (by vcnc study paper)",
-                          __version__)
+def test_piece_programs(folder: Path, pieces: Sequence[str] = PIECES) -> list[Path]:
+    """Write the programs of every test piece of ``pieces`` (``vcnc testpiece --piece P`` with its
+    other defaults) into ``folder``."""
+    written = []
+    for piece in pieces:
+        written += write_programs(folder, piece_spec(piece), MODES,
+                                  f"vcnc testpiece --piece {piece} -o {folder} (by vcnc study paper)", __version__,
+                                  piece=piece)
+    return written
 
 
 def run_study(out_dir: str | Path, *, source_dir: str | Path | None = None, machine: str = "kx10",
-              tolerances_mm: Sequence[float] = TOLERANCES_MM, lookaheads: Sequence[int] = LOOKAHEAD_BLOCKS,
-              side_lookaheads: Sequence[int] = SIDE_LOOKAHEADS, workers: int | None = None,
-              log=None) -> StudyResult:
-    """Compensate, compare and tabulate (see the module docstring); writes the compensated programs.
+              pieces: Sequence[str] = PIECES, tolerances_mm: Sequence[float] = TOLERANCES_MM,
+              lookaheads: Sequence[int] = LOOKAHEAD_BLOCKS, side_lookaheads: Sequence[int] = SIDE_LOOKAHEADS,
+              workers: int | None = None, log=None) -> StudyResult:
+    """Make the variants, compare and tabulate (see the module docstring); writes the made programs.
 
     Parameters
     ----------
     out_dir : path
-        Where the compensated programs go (and later the tables, :func:`write_study`).
+        Where the compensated and modal-variant programs go (and later the tables, :func:`write_study`).
     source_dir : path, optional
-        Folder with ``testpiece_linear.mpf``, ``testpiece_bspline.mpf``, ``testpiece_cspline.mpf``;
+        Folder with ``testpiece[_paper]_{linear,bspline,cspline}.mpf`` (``vcnc testpiece``'s names);
         default: they are written into ``out_dir / "programs"`` (:func:`test_piece_programs`).
     machine : machine model name or TOML file.
+    pieces : the test pieces (:data:`PIECES`).
     tolerances_mm, lookaheads : the grid: ε (mm) and ``controller.lookahead_blocks``.
-    side_lookaheads : extra buffers run only at the tolerance nearest :data:`FIGURE_TOLERANCE_MM`
-        (the side check where the buffer binds; empty to skip).
+    side_lookaheads : extra buffers run only on the first piece at the tolerance nearest
+        :data:`FIGURE_TOLERANCE_MM` (the side check where the buffer binds; empty to skip).
     workers : parallel processes of each comparison (default: cores).
     log : callable(str), optional
         Progress messages (default: none).
@@ -174,67 +227,80 @@ def run_study(out_dir: str | Path, *, source_dir: str | Path | None = None, mach
     if source_dir is None:
         source_dir = out_dir / "programs"
         say(f"writing the test piece programs into {source_dir}/")
-        test_piece_programs(source_dir)
+        test_piece_programs(source_dir, pieces)
     source_dir = Path(source_dir)
-    linear = source_dir / "testpiece_linear.mpf"
-    if not linear.is_file():
-        raise CncError(f"{linear}: no such program (make it with `vcnc testpiece -o {source_dir}`)")
-    say(f"compensating {len(KINDS)} programs at {len(tolerances_mm)} tolerances")
-    comp, summaries = make_compensated(source_dir, out_dir, tolerances_mm, machine)
-    curvature: dict[Path, dict[str, float]] = {}
     side_tol = min(tolerances_mm, key=lambda t: abs(t - FIGURE_TOLERANCE_MM))
-    grid = [(tol, la) for tol in tolerances_mm for la in lookaheads]
-    grid += [(side_tol, la) for la in side_lookaheads if la not in lookaheads]
-    cases, rows, side_rows = [], [], []
-    for tol, la in grid:
-        programs = {"linear": linear, "bspline": source_dir / "testpiece_bspline.mpf",
-                    "bspline_comp": comp[("bspline", tol)], "cspline": source_dir / "testpiece_cspline.mpf",
-                    "cspline_comp": comp[("cspline", tol)]}
-        for p in programs.values():
-            if p not in curvature:
-                curvature[p] = path_curvature(p, machine)
-        say(f"comparing 5 programs: tolerance {tolerance_um(tol)} µm, look-ahead {la} blocks")
-        cmp = compare([str(p) for p in programs.values()], machine, overrides=[f"{LOOKAHEAD_KEY}={la}"],
-                      reference=str(linear), workers=workers)
-        case = StudyCase(tol, la, programs, cmp)
-        if la in lookaheads:
-            cases.append(case)
-            rows.extend(case_rows(case, curvature))
-        else:
-            side_rows.extend(case_rows(case, curvature))
+    curvature: dict[Path, dict[str, float]] = {}
+    cases, rows, side_rows, summaries = [], [], [], []
+    for piece in pieces:
+        linear = source_dir / program_name("linear", piece)
+        if not linear.is_file():
+            raise CncError(f"{linear}: no such program (make it with `vcnc testpiece --piece {piece} "
+                           f"-o {source_dir}`)")
+        say(f"{piece} piece: compensating {len(KINDS)} programs at {len(tolerances_mm)} tolerances")
+        comp, summary = make_compensated(source_dir, out_dir, tolerances_mm, machine, piece)
+        summaries += summary
+        made = {(f"{kind}_comp", tol): prog for (kind, tol), prog in comp.items()}  # variant, ε -> program
+        made.update(make_modal_variants(linear, out_dir, tolerances_mm, piece))
+        grid = [(tol, la, False) for tol in tolerances_mm for la in lookaheads]
+        if piece == pieces[0]:
+            grid += [(side_tol, la, True) for la in side_lookaheads if la not in lookaheads]
+        for tol, la, side in grid:
+            programs = {v: made[(v, tol)] if depends_on_tolerance(v) else source_dir / program_name(v, piece)
+                        for v in VARIANTS}
+            for prog in programs.values():
+                if prog not in curvature:
+                    curvature[prog] = path_curvature(prog, machine)
+            say(f"{piece} piece: comparing {len(programs)} programs, tolerance {tolerance_um(tol)} µm, "
+                f"look-ahead {la} blocks")
+            cmp = compare([str(p) for p in programs.values()], machine, overrides=[f"{LOOKAHEAD_KEY}={la}"],
+                          reference=str(linear), workers=workers)
+            case = StudyCase(tol, la, programs, cmp, piece)
+            if side:
+                side_rows.extend(case_rows(case, curvature))
+            else:
+                cases.append(case)
+                rows.extend(case_rows(case, curvature))
     check_repeats(rows)
-    side_rows += [r for r in rows if math.isclose(r["tolerance_um"], tolerance_um(side_tol))]
+    side_rows += [r for r in rows if r["piece"] == pieces[0] and math.isclose(r["tolerance_um"], tolerance_um(side_tol))]
     side_rows.sort(key=lambda r: (VARIANTS.index(r["variant"]), r["lookahead_blocks"]))
     return StudyResult(rows, tuple(cases), summaries, machine, side_rows)
 
 
 def case_rows(case: StudyCase, curvature: dict[Path, dict[str, float]]) -> list[dict[str, Any]]:
-    """The five rows of one comparison (:data:`ROW_KEYS`), E against the original spline."""
+    """One row per program of one comparison (:data:`ROW_KEYS`); E and Δt against :data:`BASE_VARIANT`."""
     cmp = case.comparison
     runs = dict(zip(case.programs, cmp.runs))
     metrics = dict(zip(case.programs, cmp.metrics()))
+    motion = {v: motion_time_s(m) for v, m in metrics.items()}
     out = []
     for variant, program in case.programs.items():
         m = metrics[variant]
-        kind = variant.removesuffix("_comp")
         row: dict[str, Any] = {
-            "variant": variant, "interpolation": kind, "compensated": variant.endswith("_comp"),
+            "piece": case.piece, "variant": variant, "label": VARIANT_LABELS[variant],
+            "interpolation": interpolation(variant), "compensated": variant.endswith("_comp"),
             "tolerance_um": tolerance_um(case.tolerance_mm), "lookahead_blocks": case.lookahead_blocks,
             "program": program.name,
         }
         row.update({k: m.get(k) for k in METRIC_KEYS})
+        row["motion_time_s"] = motion[variant]
+        row["hold_time_s"] = float(m["cycle_time_s"]) - motion[variant]
         row["max_e_mm"] = row["rms_e_mm"] = None
-        row["cycle_time_vs_uncompensated_pct"] = None
-        if row["compensated"]:
-            orig, new = runs[kind], runs[variant]
+        row["motion_time_vs_base_pct"] = None
+        base = BASE_VARIANT.get(variant)
+        if base is not None:
+            orig, new = runs[base], runs[variant]
             e = compensation_change(Curve.from_samples(orig.path_s_mm, orig.path_pos_mm, orig.path_line),
                                     Curve.from_samples(new.path_s_mm, new.path_pos_mm, new.path_line)).stats()
             row["max_e_mm"], row["rms_e_mm"] = float(e.max_mm), float(e.rms_mm)
-            row["cycle_time_vs_uncompensated_pct"] = _pct(m["cycle_time_s"], metrics[kind]["cycle_time_s"])
-        row["cycle_time_vs_linear_pct"] = _pct(m["cycle_time_s"], metrics["linear"]["cycle_time_s"])
+            row["motion_time_vs_base_pct"] = _pct(motion[variant], motion[base])
+        row["motion_time_vs_linear_pct"] = _pct(motion[variant], motion["linear"])
         row.update(curvature[program])
         row["time_below_10pct_s"] = crawl_time_s(m)
         shares = m.get("analysis", {}).get("feed", {}).get("binding_time_share", {})
+        unknown = set(shares) - set(BINDING_KEYS)
+        if unknown:
+            raise RuntimeError(f"{program.name}: binding limits {sorted(unknown)} not in BINDING_KEYS")
         row.update({f"binding_share_{k}": float(shares.get(k, 0.0)) for k in BINDING_KEYS})
         out.append(row)
     return out
@@ -255,21 +321,21 @@ def _pct(value: float, base: float) -> float:
     return 100.0 * (value / base - 1.0)
 
 
-#: Columns of an uncompensated row that must not depend on the tolerance case.
-_CASE_KEYS = ("tolerance_um", "cycle_time_vs_uncompensated_pct")
+#: Columns of a tolerance-free row (linear, bspline, cspline) that depend on the tolerance case.
+_CASE_KEYS = ("tolerance_um", "motion_time_vs_base_pct")
 
 
 def check_repeats(rows: Sequence[dict[str, Any]]) -> None:
-    """The uncompensated programs give the same numbers in every tolerance case (determinism)."""
-    seen: dict[tuple[str, int], dict[str, Any]] = {}
+    """The programs made without ε give the same numbers in every tolerance case (determinism)."""
+    seen: dict[tuple[str, str, int], dict[str, Any]] = {}
     for row in rows:
-        if row["compensated"]:
+        if depends_on_tolerance(row["variant"]):
             continue
-        key = (row["variant"], row["lookahead_blocks"])
+        key = (row.get("piece", "standard"), row["variant"], row["lookahead_blocks"])
         values = {k: v for k, v in row.items() if k not in _CASE_KEYS}
         if key in seen and seen[key] != values:
             diff = [k for k in values if values[k] != seen[key][k]]
-            raise RuntimeError(f"{row['program']} (look-ahead {key[1]}): different numbers in two tolerance cases: "
+            raise RuntimeError(f"{row['program']} (look-ahead {key[2]}): different numbers in two tolerance cases: "
                                f"{', '.join(diff)}")
         seen.setdefault(key, values)
 
@@ -278,13 +344,16 @@ def check_repeats(rows: Sequence[dict[str, Any]]) -> None:
 
 #: (header, row key, scale, format) of the printed table.
 TABLE_COLUMNS = (
+    ("piece", "piece", None, "{}"),
     ("look-ahead", "lookahead_blocks", None, "{}"),
-    ("program", "variant", None, "{}"),
+    ("program", "label", None, "{}"),
     ("ε (µm)", "tolerance_um", None, "{}"),
     ("blocks", "blocks", None, "{}"),
+    ("motion (s), holds excl.", "motion_time_s", 1.0, "{:.2f}"),
     ("cycle (s)", "cycle_time_s", 1.0, "{:.2f}"),
     ("slowdown", "slowdown", 1.0, "{:.2f}"),
-    ("Δt vs orig.", "cycle_time_vs_uncompensated_pct", 1.0, "{:+.1f} %"),
+    ("Δt motion vs base", "motion_time_vs_base_pct", 1.0, "{:+.1f} %"),
+    ("Δt motion vs G1 G64", "motion_time_vs_linear_pct", 1.0, "{:+.1f} %"),
     ("Er max (µm)", "max_er_error_mm", 1000.0, "{:.1f}"),
     ("Er RMS (µm)", "rms_er_error_mm", 1000.0, "{:.2f}"),
     ("E max (µm)", "max_e_mm", 1000.0, "{:.1f}"),
@@ -294,6 +363,7 @@ TABLE_COLUMNS = (
     ("time < 90 % F", "time_share_below_90pct", 100.0, "{:.0f} %"),
     ("time < 10 % F (s)", "time_below_10pct_s", 1.0, "{:.2f}"),
     ("time at centripetal-jerk limit", "binding_share_centripetal_jerk", 100.0, "{:.0f} %"),
+    ("time at knee-jerk limit", "binding_share_knee_jerk", 100.0, "{:.0f} %"),
     ("feed dips", "feed_dips", None, "{}"),
     ("cruise CV", "cruise_feed_cv", 1.0, "{:.4f}"),
     ("acc RMS (m/s²)", "axis_acc_rms_mm_s2", 0.001, "{:.3f}"),
@@ -308,46 +378,46 @@ def _cell(row: dict[str, Any], key: str, scale: float | None, fmt: str) -> str:
     value = row.get(key)
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
-    if key == "tolerance_um" and not row["compensated"]:
+    if key == "tolerance_um" and not depends_on_tolerance(row["variant"]):
         return "–"
     return fmt.format(value * scale if scale is not None else value)
 
 
 def table_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The rows of the printed table: per look-ahead, the three originals once, then the compensated."""
+    """The rows of the printed table: per piece and look-ahead, each program made without ε once
+    (linear, bspline, cspline), each followed by its ε variants (:data:`BASE_VARIANT`) by ε."""
     out = []
-    for la in dict.fromkeys(r["lookahead_blocks"] for r in rows):
-        group = [r for r in rows if r["lookahead_blocks"] == la]
-        originals = {r["variant"]: r for r in group if not r["compensated"]}
-        out.append(originals["linear"])
-        for kind in KINDS:
-            out.append(originals[kind])
-            out.extend(sorted((r for r in group if r["variant"] == f"{kind}_comp"), key=lambda r: r["tolerance_um"]))
+    for piece, la in dict.fromkeys((r.get("piece", "standard"), r["lookahead_blocks"]) for r in rows):
+        group = [r for r in rows if r.get("piece", "standard") == piece and r["lookahead_blocks"] == la]
+        for base in (v for v in VARIANTS if not depends_on_tolerance(v)):
+            out.append(next(r for r in group if r["variant"] == base))
+            for variant in (v for v in VARIANTS if BASE_VARIANT.get(v) == base):
+                out.extend(sorted((r for r in group if r["variant"] == variant), key=lambda r: r["tolerance_um"]))
     return out
 
 
 def lookahead_table(side_rows: Sequence[dict[str, Any]]) -> str:
-    """Markdown: cycle time (s) and the time share the look-ahead binds, per program and buffer."""
+    """Markdown: motion time (s, holds excluded) and the time share the look-ahead binds, per program and buffer."""
     las = sorted({r["lookahead_blocks"] for r in side_rows})
     if not side_rows:
         return ""
     um = side_rows[0]["tolerance_um"]
-    lines = ["| program (ε = %d µm) | " % um + " | ".join(f"look-ahead {n}" for n in las) + " |",
+    lines = [f"| program ({side_rows[0]['piece']} piece, ε = {um} µm) | " + " | ".join(f"look-ahead {n}" for n in las) + " |",
              "| --- |" + " ---: |" * len(las)]
     for variant in VARIANTS:
         cells = []
         for n in las:
             r = next((r for r in side_rows if r["variant"] == variant and r["lookahead_blocks"] == n), None)
             cells.append("–" if r is None else
-                         f"{r['cycle_time_s']:.2f} s ({100.0 * r['binding_share_lookahead']:.0f} %)")
-        lines.append(f"| {variant} | " + " | ".join(cells) + " |")
+                         f"{r['motion_time_s']:.2f} s ({100.0 * r['binding_share_lookahead']:.0f} %)")
+        lines.append(f"| {VARIANT_LABELS[variant]} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """The study table as Markdown (what the command prints and ``study.md`` holds)."""
     lines = ["| " + " | ".join(h for h, *_ in TABLE_COLUMNS) + " |",
-             "|" + "|".join(" --- " if k in ("variant",) else " ---: " for _, k, *_ in TABLE_COLUMNS) + "|"]
+             "|" + "|".join(" --- " if k in ("piece", "label") else " ---: " for _, k, *_ in TABLE_COLUMNS) + "|"]
     for row in table_rows(rows):
         lines.append("| " + " | ".join(_cell(row, k, s, f) for _, k, s, f in TABLE_COLUMNS) + " |")
     return "\n".join(lines) + "\n"
@@ -367,7 +437,10 @@ def write_study(result: StudyResult, out_dir: str | Path, fig_dir: str | Path | 
     written.append(write_json(out_dir / "study.json", {
         "study": "Msaddek et al. 2018 open question: cycle time and surface proxies of compensation",
         "command": "python -m controller.study.paper", "vcnc_version": __version__, "machine": result.machine,
-        "reference": "linear program's programmed points (testpiece_linear.mpf)",
+        "reference": "each piece's linear program's programmed points (testpiece[_paper]_linear.mpf)",
+        "motion_time": "motion_time_s = feed + rapid of cycle_time_by_category_s (spindle run-up, tool change, "
+                       "dwell excluded); the Δt % columns are on it",
+        "pieces": list(dict.fromkeys(r["piece"] for r in rows)),
         "tolerances_um": sorted({r["tolerance_um"] for r in rows}),
         "lookahead_blocks": sorted({r["lookahead_blocks"] for r in rows}),
         "compensation": result.compensation, "rows": rows,
@@ -378,7 +451,8 @@ def write_study(result: StudyResult, out_dir: str | Path, fig_dir: str | Path | 
                                  [{k: r.get(k) for k in ROW_KEYS} for r in result.side_rows]))
     written.append(atomic_write_text(out_dir / "study.md", printed(result)))
     for case in result.cases:
-        sub = out_dir / f"compare_tol{tolerance_um(case.tolerance_mm):03d}_la{case.lookahead_blocks}"
+        stem = "compare" if case.piece == "standard" else f"compare_{case.piece}"
+        sub = out_dir / f"{stem}_tol{tolerance_um(case.tolerance_mm):03d}_la{case.lookahead_blocks}"
         sub.mkdir(parents=True, exist_ok=True)
         written.append(write_json(sub / "comparison.json", case.comparison.metrics()))
     for name, fig in figures(result).items():
@@ -390,7 +464,7 @@ def printed(result: StudyResult) -> str:
     """What the command prints (and ``study.md`` holds): the study table and the look-ahead check."""
     text = "## Study table\n\n" + markdown_table(result.rows)
     if result.side_rows:
-        text += ("\n## Look-ahead side check: cycle time (share of the time the look-ahead binds)\n\n"
+        text += ("\n## Look-ahead side check: motion time (share of the time the look-ahead binds)\n\n"
                  + lookahead_table(result.side_rows))
     return text
 
@@ -408,10 +482,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m controller.study.paper", description=__doc__.split("\n")[0])
     parser.add_argument("--out", default=DEFAULT_OUT, help=f"results folder (default {DEFAULT_OUT})")
     parser.add_argument("--figures", default=None, help=f"figures folder (default OUT/{FIGURES_DIR})")
-    parser.add_argument("--programs", default=None, help="folder of testpiece_{linear,bspline,cspline}.mpf "
+    parser.add_argument("--programs", default=None, help="folder of testpiece[_paper]_{linear,bspline,cspline}.mpf "
                                                          "(default: written into OUT/programs)")
     parser.add_argument("-m", "--machine", default="kx10", help="machine model name or TOML file")
     parser.add_argument("--workers", type=int, default=None, help="parallel processes per comparison")
+    parser.add_argument("--pieces", type=lambda s: tuple(v for v in s.split(",") if v.strip()), default=PIECES,
+                        help="test pieces (default standard,paper)")
     parser.add_argument("--tolerances", type=_floats, default=TOLERANCES_MM,
                         help="ε list, mm (default 0.01,0.025,0.05)")
     parser.add_argument("--lookaheads", type=_ints, default=LOOKAHEAD_BLOCKS, help="buffer sizes (default 20,100)")
@@ -420,7 +496,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     try:
-        result = run_study(args.out, source_dir=args.programs, machine=args.machine, tolerances_mm=args.tolerances,
+        result = run_study(args.out, source_dir=args.programs, machine=args.machine, pieces=args.pieces,
+                           tolerances_mm=args.tolerances,
                            lookaheads=args.lookaheads, side_lookaheads=args.side_lookaheads, workers=args.workers,
                            log=lambda msg: print(msg, file=sys.stderr, flush=True))
         write_study(result, args.out, args.figures)

@@ -1,9 +1,11 @@
 """Figures of the paper study: :class:`~controller.study.paper_spec.StudyResult` -> ``matplotlib`` Figures.
 
 Drawn like :mod:`controller.analysis.plots` (own Agg canvas, no pyplot) for the case
-:data:`~controller.study.paper_spec.FIGURE_TOLERANCE_MM` / ``FIGURE_LOOKAHEAD``:
+:data:`~controller.study.paper_spec.FIGURE_TOLERANCE_MM` / ``FIGURE_LOOKAHEAD``, the zone and
+feed figures once per test piece (``study_<piece>_…`` for a piece other than the standard one):
 
-- ``study_cycle_time_vs_er``: cycle time against the largest Er, original → compensated;
+- ``study_cycle_time_vs_er``: motion time (holds excluded) against the largest Er, original →
+  compensated, one panel per piece, with the G642 and COMPCAD + G642 rows of the linear program;
 - ``study_critical_zones``: Er in the worst zones of each original spline, before and after
   compensation (the paper's Fig. 9);
 - ``study_feed_original_vs_compensated``: the feed along the CAM reference, with zooms on the
@@ -22,44 +24,56 @@ from matplotlib.figure import Figure
 from controller.analysis import zone_comparison
 from controller.analysis.plots import new_figure, zone_histogram_figure
 from controller.study.paper_spec import (
-    FIGURE_LOOKAHEAD, FIGURE_TOLERANCE_MM, KINDS, StudyCase, StudyResult, tolerance_um,
+    FIGURE_LOOKAHEAD, FIGURE_TOLERANCE_MM, KINDS, LINEAR_MODAL_WORDS, VARIANT_LABELS, StudyCase, StudyResult,
+    motion_time_s, tolerance_um,
 )
 from controller.units import per_s_to_per_min
 
-_COLOURS = {"linear": "0.35", "bspline": "#d62728", "cspline": "#1f77b4"}
+_COLOURS = {"linear": "0.35", "bspline": "#d62728", "cspline": "#1f77b4", "linear_g642": "#2ca02c",
+            "linear_compcad": "#9467bd"}
 _MARKERS = {20: "^", 100: "o"}
 
 
 def cycle_time_figure(rows: Sequence[dict[str, Any]]) -> Figure:
-    """Cycle time (s) against the largest Er (µm, log scale), every variant and look-ahead
-    (tolerance annotated); ``rows`` are the study's rows (:data:`controller.study.paper.ROW_KEYS`)."""
-    fig = new_figure(9.0, 5.5)
-    ax = fig.add_subplot()
+    """Motion time (s, holds excluded) against the largest Er (µm, log scale), one panel per test
+    piece, every variant and look-ahead (tolerance annotated); ``rows`` are the study's rows
+    (:data:`controller.study.paper.ROW_KEYS`)."""
+    pieces = list(dict.fromkeys(r["piece"] for r in rows))
+    fig = new_figure(9.0 * len(pieces), 5.5)
+    for ax, piece in zip(np.atleast_1d(fig.subplots(1, len(pieces))), pieces):
+        _cycle_time_panel(ax, [r for r in rows if r["piece"] == piece], piece)
+    return fig
+
+
+def _cycle_time_panel(ax, rows: Sequence[dict[str, Any]], piece: str) -> None:
     for la in sorted({r["lookahead_blocks"] for r in rows}):
         group = [r for r in rows if r["lookahead_blocks"] == la]
+        ls = "--" if la == 20 else "-"
         lin = next(r for r in group if r["variant"] == "linear")
-        ax.axhline(lin["cycle_time_s"], color=_COLOURS["linear"], lw=0.9, ls="--" if la == 20 else "-",
-                   label=f"linear G1 (Er = 0 by definition), look-ahead {la}")
-        for kind in KINDS:
-            orig = next(r for r in group if r["variant"] == kind)
-            comp = sorted((r for r in group if r["variant"] == f"{kind}_comp"), key=lambda r: -r["tolerance_um"])
-            pts = [orig] + comp
-            x = [r["max_er_error_mm"] * 1000.0 for r in pts]
-            y = [r["cycle_time_s"] for r in pts]
-            ax.plot(x, y, color=_COLOURS[kind], lw=0.8, ls="--" if la == 20 else "-", marker=_MARKERS.get(la, "s"),
-                    ms=6, label=f"{kind.upper()}: original → compensated, look-ahead {la}")
-            ax.annotate("original", (x[0], y[0]), textcoords="offset points", xytext=(5, -10), fontsize=7,
-                        color=_COLOURS[kind])
-            for r, xi, yi in zip(comp, x[1:], y[1:]):
+        ax.axhline(lin["motion_time_s"], color=_COLOURS["linear"], lw=0.9, ls=ls,
+                   label=f"G1 G64 (Er = 0 by definition), look-ahead {la}")
+        series = [(kind, [next(r for r in group if r["variant"] == kind)], f"{kind}_comp") for kind in KINDS]
+        series += [(v, [], v) for v in LINEAR_MODAL_WORDS]
+        for name, first, variant in series:
+            made = sorted((r for r in group if r["variant"] == variant), key=lambda r: -r["tolerance_um"])
+            pts = first + made
+            x = [max(r["max_er_error_mm"] * 1000.0, 0.1) for r in pts]
+            y = [r["motion_time_s"] for r in pts]
+            label = (f"{VARIANT_LABELS[name]}: original → compensated" if first else VARIANT_LABELS[name])
+            ax.plot(x, y, color=_COLOURS[name], lw=0.8, ls=ls, marker=_MARKERS.get(la, "s"), ms=6,
+                    label=f"{label}, look-ahead {la}")
+            if first:
+                ax.annotate("original", (x[0], y[0]), textcoords="offset points", xytext=(5, -10), fontsize=7,
+                            color=_COLOURS[name])
+            for r, xi, yi in zip(made, x[len(first):], y[len(first):]):
                 ax.annotate(f"ε={r['tolerance_um']} µm", (xi, yi), textcoords="offset points", xytext=(5, 4),
-                            fontsize=7, color=_COLOURS[kind])
+                            fontsize=7, color=_COLOURS[name])
     ax.set_xscale("log")
     ax.set_xlabel("largest Er: controller path vs CAM points (µm, log scale)")
-    ax.set_ylabel("cycle time (s)")
-    ax.set_title("Cycle time against interpolation error Er (test piece on kx10)")
+    ax.set_ylabel("motion time, feed + rapid (s; spindle run-up excluded)")
+    ax.set_title(f"Motion time against interpolation error Er ({piece} test piece on kx10)")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="upper right")
-    return fig
+    ax.legend(fontsize=6, loc="upper right")
 
 
 def critical_zones_figure(case: StudyCase, n_zones: int = 4) -> Figure:
@@ -134,10 +148,10 @@ def feed_figure(cases: Sequence[StudyCase], tolerance_mm: float = FIGURE_TOLERAN
             for tag, variant in (("orig", kind), ("comp", f"{kind}_comp")):
                 ref, feed = _feed_on_reference(runs[variant])
                 feed_top = max(feed_top, per_s_to_per_min(float(np.median(runs[variant].feed[2]))))
-                t = runs[variant].metrics["cycle_time_s"]
+                t = motion_time_s(runs[variant].metrics)
                 colour, ls = styles.get((tag, case.lookahead_blocks), ("k", "-"))
                 label = (f"{'original' if tag == 'orig' else f'compensated ε={tolerance_um(tolerance_mm)} µm'}, "
-                         f"look-ahead {case.lookahead_blocks} ({t:.2f} s)")
+                         f"look-ahead {case.lookahead_blocks} ({t:.2f} s motion)")
                 for ax in row_axes:
                     ax.plot(ref, feed, color=colour, ls=ls, lw=0.7, label=label)
         whole, zoom, lost = row_axes
@@ -157,13 +171,17 @@ def feed_figure(cases: Sequence[StudyCase], tolerance_mm: float = FIGURE_TOLERAN
 
 
 def figures(result: StudyResult) -> dict[str, Figure]:
-    """``{file stem: Figure}`` of the study (drawn for :data:`FIGURE_TOLERANCE_MM` where one case is shown)."""
-    tols = sorted({c.tolerance_mm for c in result.cases})
-    tol = min(tols, key=lambda t: abs(t - FIGURE_TOLERANCE_MM))
-    las = sorted({c.lookahead_blocks for c in result.cases})
-    la = min(las, key=lambda n: abs(n - FIGURE_LOOKAHEAD))
-    return {
-        "study_cycle_time_vs_er": cycle_time_figure(result.rows),
-        "study_critical_zones": critical_zones_figure(result.case(tol, la)),
-        "study_feed_original_vs_compensated": feed_figure(result.cases, tol),
-    }
+    """``{file stem: Figure}`` of the study (drawn for :data:`FIGURE_TOLERANCE_MM` where one case is
+    shown; the zone and feed figures once per piece, ``study_<piece>_…`` for pieces other than
+    "standard")."""
+    out = {"study_cycle_time_vs_er": cycle_time_figure(result.rows)}
+    for piece in dict.fromkeys(c.piece for c in result.cases):
+        cases = [c for c in result.cases if c.piece == piece]
+        tols = sorted({c.tolerance_mm for c in cases})
+        tol = min(tols, key=lambda t: abs(t - FIGURE_TOLERANCE_MM))
+        las = sorted({c.lookahead_blocks for c in cases})
+        la = min(las, key=lambda n: abs(n - FIGURE_LOOKAHEAD))
+        stem = "study" if piece == "standard" else f"study_{piece}"
+        out[f"{stem}_critical_zones"] = critical_zones_figure(result.case(tol, la, piece))
+        out[f"{stem}_feed_original_vs_compensated"] = feed_figure(cases, tol)
+    return out
