@@ -262,7 +262,8 @@ def run_study(out_dir: str | Path, *, source_dir: str | Path | None = None, mach
                 cases.append(case)
                 rows.extend(case_rows(case, curvature))
     check_repeats(rows)
-    side_rows += [r for r in rows if r["piece"] == pieces[0] and math.isclose(r["tolerance_um"], tolerance_um(side_tol))]
+    side_rows += [r for r in rows
+                  if r["piece"] == pieces[0] and math.isclose(r["tolerance_um"], tolerance_um(side_tol))]
     side_rows.sort(key=lambda r: (VARIANTS.index(r["variant"]), r["lookahead_blocks"]))
     return StudyResult(rows, tuple(cases), summaries, machine, side_rows)
 
@@ -402,7 +403,8 @@ def lookahead_table(side_rows: Sequence[dict[str, Any]]) -> str:
     if not side_rows:
         return ""
     um = side_rows[0]["tolerance_um"]
-    lines = [f"| program ({side_rows[0]['piece']} piece, ε = {um} µm) | " + " | ".join(f"look-ahead {n}" for n in las) + " |",
+    lines = [f"| program ({side_rows[0]['piece']} piece, ε = {um} µm) | "
+             + " | ".join(f"look-ahead {n}" for n in las) + " |",
              "| --- |" + " ---: |" * len(las)]
     for variant in VARIANTS:
         cells = []

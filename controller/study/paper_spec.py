@@ -1,12 +1,13 @@
 """The paper study's design: which programs, tolerances and look-ahead buffers, and its result types.
 
 The study (:mod:`controller.study.paper`) compares seven programs (:data:`VARIANTS`) of each
-test piece of :data:`controller.study.testpiece.PIECES` (``vcnc testpiece --piece``): the linear program as written
-(G1 + G64), the same points in G642 with CTOL = ε and with COMPCAD + G642 (compressor and
-corner tolerance CTOL = ε: what a process engineer runs on an 840D), the BSPLINE and CSPLINE
-programs, and both compensated at ε; for each tolerance ε of :data:`TOLERANCES_MM` and each
-look-ahead buffer of :data:`LOOKAHEAD_BLOCKS` (``controller.lookahead_blocks``).  One
-comparison is a :class:`StudyCase`; the whole study a :class:`StudyResult`.  The figures (:mod:`controller.study.paper_figures`) are drawn for
+test piece of :data:`controller.study.testpiece.PIECES` (``vcnc testpiece --piece``): the
+linear program as written (G1 + G64), the same points in G642 with CTOL = ε and with COMPCAD +
+G642 (compressor and corner tolerance CTOL = ε: what a process engineer runs on an 840D), the
+BSPLINE and CSPLINE programs, and both compensated at ε; for each tolerance ε of
+:data:`TOLERANCES_MM` and each look-ahead buffer of :data:`LOOKAHEAD_BLOCKS`
+(``controller.lookahead_blocks``).  One comparison is a :class:`StudyCase`; the whole study a
+:class:`StudyResult`.  The figures (:mod:`controller.study.paper_figures`) are drawn for
 :data:`FIGURE_TOLERANCE_MM` and :data:`FIGURE_LOOKAHEAD`.
 """
 

@@ -1,4 +1,4 @@
-"""The paper study (controller.study.paper) on cut-down test pieces (standard and paper): one tolerance, one look-ahead."""
+"""The paper study (controller.study.paper) on cut-down test pieces (both): one tolerance, one look-ahead."""
 
 from __future__ import annotations
 
