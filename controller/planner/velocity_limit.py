@@ -277,11 +277,13 @@ def apply_knee_caps(samples: PathSamples, limits: PlannerLimits, v_mm_s: np.ndar
         alone = min3(knee_jerk_cap(jump, dk, j_trans, t_ipo))
         # knees closer than three IPO cycles of travel share one third difference: their jumps
         # add up, so each knee's cap uses the sums of |ΔT_i| and |ΔK_i| of the knees within
-        # 3·T_ipo·v of it, v = its own single-knee cap (an upper bound of the speed there)
+        # 3·T_ipo·v of it, v = the lower of its own single-knee cap and the velocity limit at the
+        # knee (both upper bounds of the speed there; a bound taken over the whole range, e.g. a
+        # G0's rapid rate, would let a longer look-ahead slow every knee down)
         s_k = samples.knee_s_mm
         order = np.argsort(s_k, kind="stable")
         s_sorted = s_k[order]
-        width = 3.0 * t_ipo * np.minimum(alone, np.max(v_mm_s))
+        width = 3.0 * t_ipo * np.minimum(alone, v_mm_s[idx])
         lo = np.searchsorted(s_sorted, s_k - width, side="left")
         hi = np.searchsorted(s_sorted, s_k + width, side="right")
         sums = []

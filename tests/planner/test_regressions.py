@@ -98,3 +98,30 @@ def test_ruckig_takes_over_a_failed_closed_form(monkeypatch):
     monkeypatch.setattr(pieces, "solve_peak", sloppy)
     plan = plan_feed(smp, LIM)
     assert plan.duration_s == pytest.approx(good.duration_s, rel=1e-9)
+
+
+#: The first 18 blocks of programs/testpiece_linear.mpf: a G0 approach, then 0.98 mm G1 blocks in
+#: G64 SOFT whose knees are capped by the knee jerk (MD32432) and share their third differences.
+KNEE_RUN = """N10 G17 G90 G710 G94
+N20 SOFT G64
+N40 G0 X-5.0000 Y0.0000 Z17
+N50 G1 Z3.7239 F4800
+N60 X0.0000
+""" + "".join(f"X{x:.4f} Y0 Z{z:.4f}\n" for x, z in (
+    (0.98, 3.8942), (1.96, 4.0800), (2.94, 4.2758), (3.9099, 4.4754), (4.8799, 4.6781), (5.8499, 4.8824),
+    (6.8199, 5.0875), (7.7899, 5.2922), (8.7599, 5.4952), (9.7299, 5.6941), (10.7099, 5.8869),
+    (11.6898, 6.0663), (12.6698, 6.2264), (13.6598, 6.3615))) + "M30\n"
+
+
+def test_a_longer_lookahead_is_never_slower_at_knee_jerk_caps():
+    """The knee-jerk neighbourhood 3·T_ipo·v used the largest velocity limit of the whole range: once
+    the look-ahead no longer cut the G0's rapid speed (17 blocks and more), every knee summed more
+    neighbours and the run got slower (0.912 s → 0.948 s). It uses the knee's own bound now."""
+    from controller.nc import read_program
+    from controller.simulate import simulate
+
+    prog = read_program("knees.mpf", text=KNEE_RUN, dialect="sinumerik")
+    times = [simulate(prog, "kx10", overrides=[f"controller.lookahead_blocks={n}"]).metrics for n in (5, 16, 17, 100)]
+    cycle = [m["cycle_time_s"] for m in times]
+    assert all(b <= a + 1e-9 for a, b in zip(cycle, cycle[1:])), cycle
+    assert all(m["limit_violations"] == 0 for m in times)
