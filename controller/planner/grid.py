@@ -20,6 +20,17 @@ caps are the planner's own (``velocity_limit.smooth_cap``), so the grid is as fi
 planner needs and no finer: straight lines (K = Q = 0 at both ends) are never evaluated, a
 smooth curve is refined around cap minima and curvature features between samples and where it turns fast.
 
+Straight owners (:func:`nominal_grid`): the nominal grid is every ``step_mm`` on every block, but
+on a block that is all straight line nothing the planner reads depends on s away from its two
+ends: T is constant and K = Q = 0, so the feed, the axis velocity and rapid caps, the budgets A
+and J and every smooth cap are constant; the look-ahead cap binds only within a stopping
+distance of the block's end (its horizon ends at or after it), the transition caps act at the
+joints, and the planner's critical points are v_lim's minima, which on a constant stretch are
+its ends.  So a line keeps the nominal samples within ``zone_mm`` of each end (the samples of
+today's uniform grid there, so the plan near the joints is the very same) and, towards its
+middle, every other sample of that uniform grid with gaps 2, 4, 8, ... nominal steps up to
+``max_step_mm``: a 1 km line costs O(zone/step + log(L/step) + L/max_step) samples, not L/step.
+
 Cost: one path evaluation per tested midpoint: every interval of a curve once, then only the
 halves of refined intervals (O(N + refined·rounds)).
 """
@@ -137,3 +148,66 @@ def refine_grid(s_mm: np.ndarray, derivatives: Derivatives, limits: PlannerLimit
     if not added:
         return s.copy()
     return np.unique(np.concatenate([s, *added]))
+
+
+#: Largest planner step on a straight block, mm (estimate: the planner needs no sample in a
+#: line's middle, so this only keeps the per-sample outputs that are read off the grid, the
+#: feed figure, the slowest zones and the per-line feed minima, at one sample per metre on a
+#: long line; ``test_line_grid_does_not_decide_the_plan`` shows the plan does not depend on it).
+MAX_STEP_MM = 1000.0
+
+
+def _sparse_indices(n: int, zone: int, cap: int) -> np.ndarray:
+    """Indices into the uniform grid 0..n of one straight block that the planner keeps: 0..zone
+    and n-zone..n, and from there towards the middle gaps of 2, 4, 8, ... steps up to ``cap``
+    steps, then ``cap`` steps; the span left in the middle is split evenly so that no gap is
+    above the one before it nor below half of it (each gap within 2x of its neighbours)."""
+    if cap < 2:
+        return np.arange(n + 1)
+    left = list(range(zone + 1))
+    gap = 2
+    while gap < cap and 2 * (left[-1] + gap) <= n:  # the doubling gaps: O(log cap)
+        left.append(left[-1] + gap)
+        gap *= 2
+    gap = min(gap, cap)
+    count = max(0, (n // 2 - left[-1]) // gap)  # then steps of cap (O(L / max_step))
+    cruise = left[-1] + gap * np.arange(1, count + 1, dtype=np.int64)
+    side = np.concatenate([np.asarray(left, dtype=np.int64), cruise])
+    last_gap = int(side[-1] - side[-2]) if side.size > 1 else 1
+    span = n - 2 * int(side[-1])
+    if 0 < 2 * span < last_gap:  # a middle gap under half its neighbours: merge it with them
+        side = side[:-1]
+        span += 2 * last_gap
+    parts = max(1, -(-span // last_gap))  # ceil: each part <= last_gap, and >= last_gap / 2
+    middle = side[-1] + (np.arange(1, parts) * span) // parts
+    return np.unique(np.concatenate([side, middle, n - side]))
+
+
+def nominal_grid(begin_mm: np.ndarray, end_mm: np.ndarray, step_mm: float, straight: np.ndarray,
+                 zone_mm: np.ndarray, max_step_mm: float = MAX_STEP_MM) -> np.ndarray:
+    """The nominal planner grid (M,), mm, sorted: each block [begin_k, end_k] (K,) in equal steps
+    of at most ``step_mm`` (its begin is a sample, the last end too), except the ``straight``
+    blocks (K,) bool, whose samples are the uniform ones within ``zone_mm`` (K,) of each end and
+    a geometrically sparser subset of them towards the middle, no gap above ``max_step_mm``
+    (module docstring).  A straight block too short to save samples keeps the uniform grid."""
+    begin = np.asarray(begin_mm, dtype=float)
+    end = np.asarray(end_mm, dtype=float)
+    if begin.size == 0:
+        return np.zeros(1)
+    counts = np.maximum(1, np.ceil((end - begin) / step_mm - 1e-9)).astype(np.intp)
+    h = (end - begin) / counts
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zone = np.where(h > 0, np.ceil(np.asarray(zone_mm, dtype=float) / np.where(h > 0, h, 1.0)), 0.0)
+        cap = np.where(h > 0, np.floor(max_step_mm / np.where(h > 0, h, 1.0)), 1.0)
+    zone = np.minimum(zone, counts).astype(np.intp)  # (an infinite zone keeps every sample)
+    # sparse only where it saves: the kept zones and a first doubling gap leave room
+    sparse = np.asarray(straight, dtype=bool) & (counts > 2 * zone + 8) & (cap >= 2)
+    dense_counts = np.where(sparse, 0, counts)
+    first = np.repeat(np.cumsum(dense_counts) - dense_counts, dense_counts)
+    local = np.arange(dense_counts.sum()) - first
+    parts = [np.repeat(begin, dense_counts) + local * np.repeat(h, dense_counts)]
+    for k in np.flatnonzero(sparse):
+        idx = _sparse_indices(int(counts[k]), int(zone[k]), int(min(cap[k], counts[k])))
+        parts.append(begin[k] + idx[:-1] * h[k])  # the end is the next block's begin
+    parts.append(np.array([end[-1]]))
+    return np.unique(np.concatenate(parts))

@@ -1,8 +1,9 @@
 """The planner's input from the path stage: Path + MachineModel -> PathSamples.
 
 The planner sees the path only at samples on an arc-length grid.  The grid is the nominal
-step (``DEFAULT_STEP_MM``) plus every block boundary, joint and event, made denser where a
-planner cap dips between samples or the curvature is not resolved (:func:`planner_grid`, with
+step (``DEFAULT_STEP_MM``; on a straight block only within its stopping distance of each end,
+geometrically sparser in its middle up to ``grid.MAX_STEP_MM``) plus every block boundary,
+joint and event, made denser where a planner cap dips between samples or the curvature is not resolved (:func:`planner_grid`, with
 :func:`controller.planner.grid.refine_grid`).  At each sample the path gives r, T, K, Q, the
 programmed feed and the block; the joint table gives the knees, the stops and the curvature
 jumps at tangent joints.
@@ -21,7 +22,8 @@ import numpy as np
 from controller.errors import PlanningError
 from controller.nc import Block, Dynamics
 from controller.path import KIND_NAMES, Path
-from controller.planner.grid import refine_grid
+from controller.planner.grid import MAX_STEP_MM, nominal_grid, refine_grid
+from controller.planner.scurve import scurve_distance_mm
 from controller.planner.types import PathSamples, PlannerLimits, Profile
 from machine_models import MachineModel
 
@@ -41,14 +43,17 @@ def profile_for(blocks: Sequence[Block]) -> Profile:
     return Profile.BRISK if dynamics and dynamics <= {Dynamics.BRISK, Dynamics.DRIVE} else Profile.SOFT
 
 
-def planner_grid(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STEP_MM) -> np.ndarray:
-    """The planner's arc-length grid (M,), mm, sorted: every ``step_mm``, every joint and event,
+def planner_grid(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STEP_MM,
+                 max_step_mm: float = MAX_STEP_MM) -> np.ndarray:
+    """The planner's arc-length grid (M,), mm, sorted: every ``step_mm`` (on straight blocks near
+    their ends only, up to ``max_step_mm`` apart in their middles: :func:`_nominal`; ``max_step_mm``
+    = ``step_mm`` gives the uniform grid), every joint and event,
     and the points :func:`~controller.planner.grid.refine_grid` adds where a planner cap dips,
     or the curvature is not resolved, between samples (compensated corners change curvature
     within a few hundredths of a mm, which a 0.25 mm grid would miss)."""
     extra = [e.s_mm for e in path.events]
     extra.extend(path.joint_table.s_mm.tolist())  # every joint is a sample: a short element is seen
-    s = np.unique(np.concatenate([path.sample_s(step_mm), np.asarray(extra, dtype=float)]))
+    s = np.unique(np.concatenate([_nominal(path, machine, step_mm, max_step_mm), np.asarray(extra, dtype=float)]))
     s = s[(s >= 0.0) & (s <= path.length_mm)]
     ctl = machine.controller
     left = np.maximum(s - LEFT_MM, 0.0)
@@ -64,6 +69,39 @@ def planner_grid(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
         return (t, *_larger_side(path, x, joints, k, q, ordered))
 
     return refine_grid(s, derivatives, PlannerLimits.from_machine(machine), v_top)
+
+
+def _nominal(path: Path, machine: MachineModel, step_mm: float, max_step_mm: float) -> np.ndarray:
+    """The nominal grid (M,), mm: ``Path.sample_s(step_mm)``'s samples, sparse in the middle of
+    the blocks that are all straight line (:func:`~controller.planner.grid.nominal_grid`).
+
+    A straight block keeps the nominal step within its stopping distance of each end: the
+    jerk-limited distance from rest to its top speed (programmed feed × override, the machine's
+    highest rapid rate on G0) at the lowest axis acceleration and the lowest of the axis and
+    path jerks (``scurve_distance_mm``), which no straight sample's budget is below (A = min_i
+    a_i/|T_i| >= min_i a_i), so the look-ahead's braking curve to its end and the plan's
+    S-curves from and to its joints run over nominal samples; one step more covers the smooth
+    caps' erosion by one sample (``velocity_limit``)."""
+    begin = np.asarray(path.owner_s_mm, dtype=float)
+    if begin.size == 0:
+        return np.zeros(1)
+    end = np.append(begin[1:], path.length_mm)
+    el = path.element_table
+    not_line = np.concatenate([[0], np.cumsum(el.kind_code != KIND_NAMES.index("line"))])
+    starts = np.asarray(el.s_start_mm, dtype=float)
+    first = np.clip(np.searchsorted(starts, begin, side="right") - 1, 0, max(starts.size - 1, 0))
+    last = np.clip(np.searchsorted(starts, end, side="left") - 1, first, max(starts.size - 1, 0))
+    straight = (not_line[last + 1] - not_line[first]) == 0 if starts.size else np.zeros(begin.size, bool)
+    ctl = machine.controller
+    mid = 0.5 * (begin + end)
+    v_top = path.feed_at(mid, sorted_input=True) * ctl.feed_override
+    rapid_top = max(ctl.rapid_feed_mm_s, *machine.axis_rapid_mm_s)
+    v_top = np.where(path.rapid_at(mid, sorted_input=True), rapid_top, v_top)
+    limits = PlannerLimits.from_machine(machine)
+    a_low = min(limits.a_max_mm_s2)
+    j_low = min(min(limits.j_max_mm_s3), limits.max_path_jerk_mm_s3)
+    zone = scurve_distance_mm(0.0, v_top, a_low, j_low) + step_mm
+    return nominal_grid(begin, end, step_mm, straight, zone, max_step_mm)
 
 
 def _larger_side(path: Path, s: np.ndarray, joints_mm: np.ndarray, curvature: np.ndarray, dcurvature: np.ndarray,
@@ -101,7 +139,8 @@ def _rapid_feed(path: Path, machine: MachineModel, s: np.ndarray, left: np.ndarr
     return v
 
 
-def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STEP_MM) -> PathSamples:
+def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STEP_MM,
+                 max_step_mm: float = MAX_STEP_MM) -> PathSamples:
     """The planner's view of the path: r, T, K, Q and the feed on :func:`planner_grid`, with the
     joint facts (knees, stops, and the curvature jumps at tangent joints in ``jump_s_mm`` /
     ``jump_dk``).
@@ -116,7 +155,7 @@ def path_samples(path: Path, machine: MachineModel, step_mm: float = DEFAULT_STE
         A block whose feed (× override) is not positive, named by its NC location.
     """
     ctl = machine.controller
-    s = planner_grid(path, machine, step_mm)
+    s = planner_grid(path, machine, step_mm, max_step_mm)
     pos, tan, curv, dcurv = path.evaluate(s, 3, sorted_input=True)
     curv, dcurv = _larger_side(path, s, np.asarray(path.joint_table.s_mm, dtype=float), curv, dcurv)
     left = np.maximum(s - LEFT_MM, 0.0)

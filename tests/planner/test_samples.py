@@ -48,7 +48,13 @@ def test_joints_become_knees_stops_and_curvature_jumps():
     arc_end = D + 40 + 0.5 * math.pi * 10
     ends = [D, D + 10, D + 20, D + 30, D + 40, arc_end, arc_end + math.hypot(50, 30)]
     np.testing.assert_allclose(smp.block_end_s_mm, ends, atol=1e-9)  # (M30 adds no block end)
-    assert np.max(np.diff(smp.s_mm)) <= DEFAULT_STEP_MM + 1e-12
+    # the arc is sampled at the nominal step at most; a straight block's middle may be sparser
+    # (tests/planner/test_line_grid.py), its samples next to each joint are nominal
+    arc = (smp.s_mm >= D + 40 - 1e-9) & (smp.s_mm <= arc_end + 1e-9)
+    assert np.max(np.diff(smp.s_mm[arc])) <= DEFAULT_STEP_MM + 1e-12
+    for joint in ends:
+        near = np.abs(smp.s_mm - joint) <= DEFAULT_STEP_MM + 1e-9
+        assert np.count_nonzero(near) >= 2 if joint < ends[-1] else np.count_nonzero(near) >= 1
 
 
 def test_feed_is_the_lower_of_two_blocks_at_a_boundary_and_the_rapid_rate_on_g0():
@@ -64,8 +70,12 @@ def test_feed_is_the_lower_of_two_blocks_at_a_boundary_and_the_rapid_rate_on_g0(
 def test_feed_override_scales_every_programmed_feed():
     _, _, plain = samples_of(PROGRAM)
     _, _, half = samples_of(PROGRAM, "controller.feed_override=0.5")
-    moving = plain.feed_mm_s < 100.0  # G1 blocks (not the rapid)
-    np.testing.assert_allclose(half.feed_mm_s[moving], 0.5 * plain.feed_mm_s[moving], rtol=1e-15)
+    # the straight blocks' stopping zones follow the feed, so the grids differ in the lines'
+    # middles: compare at the samples both hold (the same uniform positions)
+    _, a, b = np.intersect1d(plain.s_mm, half.s_mm, assume_unique=True, return_indices=True)
+    assert a.size > 0.5 * half.s_mm.size
+    moving = plain.feed_mm_s[a] < 100.0  # G1 blocks (not the rapid)
+    np.testing.assert_allclose(half.feed_mm_s[b][moving], 0.5 * plain.feed_mm_s[a][moving], rtol=1e-15)
 
 
 def test_a_zero_feed_is_a_planning_error_naming_the_block():
