@@ -78,10 +78,14 @@ def _nominal(path: Path, machine: MachineModel, step_mm: float, max_step_mm: flo
     A straight block keeps the nominal step within its stopping distance of each end: the
     jerk-limited distance from rest to its top speed (programmed feed × override, the machine's
     highest rapid rate on G0) at the lowest axis acceleration and the lowest of the axis and
-    path jerks (``scurve_distance_mm``), which no straight sample's budget is below (A = min_i
-    a_i/|T_i| >= min_i a_i), so the look-ahead's braking curve to its end and the plan's
-    S-curves from and to its joints run over nominal samples; one step more covers the smooth
-    caps' erosion by one sample (``velocity_limit``)."""
+    path jerks, times the path share of curved samples (``PlannerLimits.shares``, 1 unless
+    md20602) (``scurve_distance_mm``).  No sample's path budget A, J starts below these (A =
+    min_i a_i/|T_i| >= min_i a_i), nor does the look-ahead's, the lowest of its blocks'; so
+    the look-ahead's braking curve to the block's end and the plan's S-curves from and to its
+    joints run over nominal samples.  One step more covers the smooth caps' erosion by one
+    sample (``velocity_limit``).  (The exact mode's axis check can lower A on curved samples
+    further; a look-ahead buffer holding such samples then brakes over a longer distance than
+    the zone, seen at the sparser samples only.)"""
     begin = np.asarray(path.owner_s_mm, dtype=float)
     if begin.size == 0:
         return np.zeros(1)
@@ -98,8 +102,9 @@ def _nominal(path: Path, machine: MachineModel, step_mm: float, max_step_mm: flo
     rapid_top = max(ctl.rapid_feed_mm_s, *machine.axis_rapid_mm_s)
     v_top = np.where(path.rapid_at(mid, sorted_input=True), rapid_top, v_top)
     limits = PlannerLimits.from_machine(machine)
-    a_low = min(limits.a_max_mm_s2)
-    j_low = min(min(limits.j_max_mm_s3), limits.max_path_jerk_mm_s3)
+    _, a_share, _, j_share = limits.shares()  # the path share on curved samples (md20602), else 1
+    a_low = min(limits.a_max_mm_s2) * a_share
+    j_low = min(min(limits.j_max_mm_s3) * j_share, limits.max_path_jerk_mm_s3)
     zone = scurve_distance_mm(0.0, v_top, a_low, j_low) + step_mm
     return nominal_grid(begin, end, step_mm, straight, zone, max_step_mm)
 

@@ -21,7 +21,9 @@ def _samples(text: str, *overrides: str, **kw):
 
 
 def _zone_mm(machine, feed_mm_s: float) -> float:
+    """Rest to ``feed_mm_s`` at the lowest axis limits (kx10: exact split, no path share)."""
     lim = PlannerLimits.from_machine(machine)
+    assert lim.shares()[1] == lim.shares()[3] == 1.0
     return float(scurve_distance_mm(0.0, feed_mm_s, min(lim.a_max_mm_s2),
                                     min(min(lim.j_max_mm_s3), lim.max_path_jerk_mm_s3)))
 
@@ -110,3 +112,19 @@ def test_curved_blocks_keep_the_uniform_grid():
     _, _, uniform = _samples(text, max_step_mm=DEFAULT_STEP_MM)
     np.testing.assert_array_equal(smp.s_mm, uniform.s_mm)
     assert np.max(np.diff(smp.s_mm)) <= DEFAULT_STEP_MM + 1e-12
+
+
+def test_md20602_widens_the_stopping_zone_by_the_path_share():
+    """With accel_split = md20602 the curved samples' path budget is (1 - c)·a_i: a look-ahead
+    buffer holding them brakes over a longer distance, so the nominal zone grows with it."""
+    text = "G1 X100000 F6000\nM30\n"
+    _, plain, exact = _samples(text)
+    _, machine, md = _samples(text, "controller.accel_split=md20602", "controller.curv_effect_on_path_accel=0.7")
+    lim = PlannerLimits.from_machine(machine)
+    _, a_share, _, j_share = lim.shares()
+    zone = float(scurve_distance_mm(0.0, 100.0, min(lim.a_max_mm_s2) * a_share,
+                                    min(min(lim.j_max_mm_s3) * j_share, lim.max_path_jerk_mm_s3)))
+    assert a_share == pytest.approx(0.3) and zone > _zone_mm(plain, 100.0)
+    near = md.s_mm >= 100000.0 - zone
+    assert np.max(np.diff(md.s_mm[near])) <= DEFAULT_STEP_MM + 1e-9
+    assert md.s_mm.size > exact.s_mm.size
