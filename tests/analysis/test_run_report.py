@@ -104,10 +104,13 @@ def test_a_zone_lost_time_is_its_time_minus_the_time_at_the_programmed_feed():
     zones = slowest_zones(plan, samples)
     # SOFT: each knee is held by its jerk cap (MD32432), the ends by the stops
     assert sorted(z.binding_limit for z in zones) == ["knee_jerk"] * 3 + ["stop"] * 2
+    s = samples.s_mm
     for z in zones:
-        # the samples' weights reach half an interval beyond the zone's end samples
-        step = 0.5 * np.diff(samples.s_mm).max()
-        lo, hi = max(z.s_start_mm - step, 0.0), min(z.s_end_mm + step, samples.length_mm)
+        # the samples' weights reach half an interval beyond the zone's end samples (the grid is
+        # not uniform: sparse in the middle of the lines)
+        a, b = np.searchsorted(s, [z.s_start_mm, z.s_end_mm])
+        lo = 0.5 * (s[max(a - 1, 0)] + s[a])
+        hi = 0.5 * (s[b] + s[min(b + 1, s.size - 1)])
         inside = _time_between(plan, lo, hi)
         nominal = (hi - lo) / 50.0
         assert z.duration_s == pytest.approx(inside, rel=0.02)
