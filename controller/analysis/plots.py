@@ -20,7 +20,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from controller.analysis.decimate import DEFAULT_BINS, decimate_minmax, minmax_indices
+from controller.analysis.decimate import DEFAULT_BINS, column_envelope, column_mode, decimate_minmax, minmax_indices
 from controller.nearest import Curve
 from controller.analysis.error_profiles import ErrorProfile, Zone, ZoneComparison
 from controller.analysis.measure import RunArrays, RunMeasures
@@ -42,6 +42,50 @@ def new_figure(width_in: float = 10.0, height_in: float = 5.0) -> Figure:
     fig = Figure(figsize=(width_in, height_in), layout="constrained")
     FigureCanvasAgg(fig)
     return fig
+
+
+
+def pixel_columns(fig: Figure) -> int:
+    """Pixel columns of a figure at its own dpi (width in × dpi): above this many samples a curve
+    along the path is drawn as a per-column envelope (:func:`draw_feed_envelope`)."""
+    return max(int(fig.get_figwidth() * fig.dpi), 1)
+
+
+def draw_feed_envelope(ax, strip, s_mm: np.ndarray, feed_mm_min: np.ndarray, code: np.ndarray | None,
+                       colour_of: dict[int, tuple[str, str]], n_columns: int) -> None:
+    """A long run's feed as what it is per pixel column: the min–max band and the time-weighted
+    mean feed; below it (``strip``, an axes sharing x) the binding limit that holds longest in
+    each column (legend entries "strip: <limit>" on ``ax``).
+
+    Parameters
+    ----------
+    ax, strip : matplotlib Axes
+        The feed axes and a thin axes under it (its y axis is hidden).
+    s_mm, feed_mm_min : ndarray, shape (N,)
+        Path position (mm) and feed (mm/min), one sample per IPO cycle (so a column's mean is the
+        mean over time).
+    code : ndarray of int, shape (N,), optional
+        A non-negative code per sample (the binding limit); ``colour_of`` code -> (label, colour).
+    n_columns : int
+        Number of columns over the s range (:func:`pixel_columns`).
+    """
+    s = np.asarray(s_mm, dtype=float)
+    x_range = (float(s.min()), float(s.max())) if s.size else (0.0, 1.0)
+    centre, lo, hi, mean = column_envelope(s, feed_mm_min, n_columns, x_range)
+    ax.fill_between(centre, lo, hi, color="#9ecae1", lw=0, step="mid",
+                    label="feed: min–max in each pixel column")
+    ax.plot(centre, mean, color="#08519c", lw=0.8, drawstyle="steps-mid", label="feed: time mean per column")
+    width = (x_range[1] - x_range[0]) / n_columns if x_range[1] > x_range[0] else 1.0
+    if code is not None and s.size:
+        mode = column_mode(s, code, n_columns, x_range)
+        shown = mode >= 0
+        strip.bar(centre[shown], 1.0, width=width, color=[colour_of[int(c)][1] for c in mode[shown]], lw=0)
+        for c in sorted(set(int(c) for c in mode[shown])):  # legend entries on the feed axes
+            ax.add_patch(Rectangle((0, 0), 0, 0, color=colour_of[c][1], label=f"strip: {colour_of[c][0]}"))
+        strip.set_ylabel("limit", fontsize=7, rotation=0, ha="right", va="center")
+    strip.set_yticks([])
+    strip.set_ylim(0.0, 1.0)
+    strip.set_xlim(*x_range)
 
 
 def _path_indices(xy: np.ndarray, n_bins: int) -> np.ndarray:
@@ -213,33 +257,50 @@ def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndar
     s_mm, feed_mm_s, feed_prog_mm_s : ndarray, shape (N,)
         Path position (mm), feed and programmed feed (mm/s) per IPO cycle.
     binding : ndarray of int, shape (N,), optional
-        Binding-limit code per cycle, ``names`` code -> name.  The feed is min/max-decimated and
-        each piece between two kept samples takes the colour of the limit at its end sample.
+        Binding-limit code per cycle (>= 0), ``names`` code -> name (the colours of
+        ``BINDING_COLOURS``).  Up to one sample per pixel column (:func:`pixel_columns`) the feed
+        is a line, min/max-decimated, each piece between two kept samples in the colour of the
+        limit at its end sample; above, it is the per-column envelope of
+        :func:`draw_feed_envelope` (min–max band, time mean, binding-limit strip).
     """
     s = np.asarray(s_mm, dtype=float)
     feed = per_s_to_per_min(np.asarray(feed_mm_s, dtype=float))
     names = names or {}
     fig = new_figure(10.0, 4.5)
-    ax = fig.add_subplot()
+    n_columns = pixel_columns(fig)
+    envelope = s.size > n_columns
+    if envelope:  # more samples than pixels: a band per column, not overplotted lines
+        grid = fig.add_gridspec(2, 1, height_ratios=[12, 1])
+        ax = fig.add_subplot(grid[0])
+        strip = fig.add_subplot(grid[1], sharex=ax)
+    else:
+        ax = fig.add_subplot()
     xs, ys = decimate_minmax(s, per_s_to_per_min(np.asarray(feed_prog_mm_s, dtype=float)), n_bins)
     ax.plot(xs, ys, color="0.5", lw=0.8, ls="--", label="programmed feed")
-    idx = minmax_indices(feed, n_bins)
-    if binding is None or idx.size < 2:
-        ax.plot(s[idx], feed[idx], lw=0.9, label="feed")
-    else:
-        code = np.asarray(binding, dtype=np.int64)[idx[1:]]
-        segments = np.stack([np.column_stack([s[idx[:-1]], feed[idx[:-1]]]),
-                             np.column_stack([s[idx[1:]], feed[idx[1:]]])], axis=1)
+    code = None if binding is None else np.asarray(binding, dtype=np.int64)
+    colour_of = {}
+    if code is not None:
         palette = iter(["#e377c2", "#7f7f7f", "#bcbd22", "#aec7e8", "#ffbb78"] * 4)
-        colour_of = {}
         for c in np.unique(code):  # one entry per binding limit
             name = names.get(int(c), str(int(c)))
-            colour_of[int(c)] = (name, BINDING_COLOURS.get(name) or next(palette))
-        ax.add_collection(LineCollection(segments, colors=[colour_of[int(c)][1] for c in code], linewidths=1.6))
+            colour_of[int(c)] = (name, BINDING_COLOURS.get(name.upper()) or BINDING_COLOURS.get(name)
+                                 or next(palette))
+    idx = minmax_indices(feed, n_bins)
+    if envelope:
+        draw_feed_envelope(ax, strip, s, feed, code, colour_of, n_columns)
+        ax.tick_params(labelbottom=False)
+        ax.autoscale_view()
+    elif code is None or idx.size < 2:
+        ax.plot(s[idx], feed[idx], lw=0.9, label="feed")
+    else:
+        segments = np.stack([np.column_stack([s[idx[:-1]], feed[idx[:-1]]]),
+                             np.column_stack([s[idx[1:]], feed[idx[1:]]])], axis=1)
+        seg_code = code[idx[1:]]
+        ax.add_collection(LineCollection(segments, colors=[colour_of[int(c)][1] for c in seg_code], linewidths=1.6))
         for name, colour in colour_of.values():
             ax.plot([], [], color=colour, lw=2.0, label=name)
         ax.autoscale_view()
-    ax.set_xlabel("path position s (mm)")
+    (strip if envelope else ax).set_xlabel("path position s (mm)")
     ax.set_ylabel("feed (mm/min)")
     ax.set_ylim(bottom=0.0)
     ax.legend(loc="lower right", fontsize=8, ncol=3)

@@ -49,3 +49,27 @@ def test_analysis_does_not_import_pyplot():
             "print('matplotlib.pyplot' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_long_feed_is_a_column_envelope_with_the_report_colours():
+    from matplotlib.collections import LineCollection, PolyCollection
+
+    from controller.units import per_s_to_per_min
+
+    n = 300_000
+    s = np.linspace(0.0, 3000.0, n)
+    feed = 80.0 - 60.0 * (np.sin(s / 3.0) > 0.9)
+    feed[123_456] = 95.0  # one fast cycle and one stop survive the envelope
+    feed[200_001] = 0.0
+    binding = np.where(feed < 79, 2, 0)
+    fig = plots.feed_figure(s, feed, np.full(n, 80.0), binding, {0: "feed", 2: "centripetal_accel"})
+    ax, strip = fig.axes
+    (band,) = [c for c in ax.collections if isinstance(c, PolyCollection)]
+    y = np.concatenate([p.vertices[:, 1] for p in band.get_paths()])
+    assert y.max() == pytest.approx(per_s_to_per_min(95.0)) and y.min() == 0.0
+    assert not [c for c in ax.collections if isinstance(c, LineCollection)]
+    # the strip takes the report's colour of each limit, whatever the case of its name
+    colours = {tuple(p.get_facecolor()[:3]) for p in strip.patches}
+    from matplotlib.colors import to_rgb
+    assert colours <= {to_rgb(plots.BINDING_COLOURS["FEED"]), to_rgb(plots.BINDING_COLOURS["CENTRIPETAL_ACCEL"])}
+    assert len(colours) == 2
