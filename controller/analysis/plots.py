@@ -52,10 +52,12 @@ def pixel_columns(fig: Figure) -> int:
 
 
 def draw_feed_envelope(ax, strip, s_mm: np.ndarray, feed_mm_min: np.ndarray, code: np.ndarray | None,
-                       colour_of: dict[int, tuple[str, str]], n_columns: int) -> None:
+                       colour_of: dict[int, tuple[str, str]], n_columns: int, *, every_cycle: bool = True) -> None:
     """A long run's feed as what it is per pixel column: the min–max band and the time-weighted
     mean feed; below it (``strip``, an axes sharing x) the binding limit that holds longest in
-    each column (legend entries "strip: <limit>" on ``ax``).
+    each column (legend entries "strip: <limit>" on ``ax``).  With ``every_cycle`` False (the
+    samples are a min/max decimation, e.g. a comparison digest) the band is still exact, but no
+    mean is drawn and the strip shows the limit at each column's slowest sample.
 
     Parameters
     ----------
@@ -63,7 +65,7 @@ def draw_feed_envelope(ax, strip, s_mm: np.ndarray, feed_mm_min: np.ndarray, cod
         The feed axes and a thin axes under it (its y axis is hidden).
     s_mm, feed_mm_min : ndarray, shape (N,)
         Path position (mm) and feed (mm/min), one sample per IPO cycle (so a column's mean is the
-        mean over time).
+        mean over time) if ``every_cycle``.
     code : ndarray of int, shape (N,), optional
         A non-negative code per sample (the binding limit); ``colour_of`` code -> (label, colour).
     n_columns : int
@@ -74,10 +76,20 @@ def draw_feed_envelope(ax, strip, s_mm: np.ndarray, feed_mm_min: np.ndarray, cod
     centre, lo, hi, mean = column_envelope(s, feed_mm_min, n_columns, x_range)
     ax.fill_between(centre, lo, hi, color="#9ecae1", lw=0, step="mid",
                     label="feed: min–max in each pixel column")
-    ax.plot(centre, mean, color="#08519c", lw=0.8, drawstyle="steps-mid", label="feed: time mean per column")
+    for edge in (lo, hi):  # the band's edges, visible where it is one pixel thin (constant feed)
+        ax.plot(centre, edge, color="#6baed6", lw=0.6, drawstyle="steps-mid")
+    if every_cycle:
+        ax.plot(centre, mean, color="#08519c", lw=0.8, drawstyle="steps-mid", label="feed: time mean per column")
     width = (x_range[1] - x_range[0]) / n_columns if x_range[1] > x_range[0] else 1.0
     if code is not None and s.size:
-        mode = column_mode(s, code, n_columns, x_range)
+        if every_cycle:
+            mode = column_mode(s, code, n_columns, x_range)
+        else:  # the code at each column's slowest sample
+            col = np.clip(((s - x_range[0]) / width).astype(np.int64), 0, n_columns - 1)
+            order = np.lexsort((feed_mm_min, col))  # by column, then feed: each column's first is its slowest
+            first = order[np.r_[True, col[order][1:] != col[order][:-1]]]
+            mode = np.full(n_columns, -1, dtype=np.int64)
+            mode[col[first]] = np.asarray(code, dtype=np.int64)[first]
         shown = mode >= 0
         strip.bar(centre[shown], 1.0, width=width, color=[colour_of[int(c)][1] for c in mode[shown]], lw=0)
         for c in sorted(set(int(c) for c in mode[shown])):  # legend entries on the feed axes
@@ -215,7 +227,8 @@ def _profile_arrays(item) -> tuple[str, np.ndarray, np.ndarray]:
 
 def error_figure(profiles: Sequence[tuple], *, zones: Sequence[Zone] = (), tolerance_mm: float | None = None,
                  title: str = "", n_bins: int = DEFAULT_BINS) -> Figure:
-    """Error along the path, in µm, for one or more profiles.
+    """Error along the path, in µm, for one or more profiles (above one sample per pixel
+    column, each profile is its per-column maximum over a light min–max band).
 
     Parameters
     ----------
@@ -227,10 +240,16 @@ def error_figure(profiles: Sequence[tuple], *, zones: Sequence[Zone] = (), toler
     """
     fig = new_figure(10.0, 4.5)
     ax = fig.add_subplot()
+    n_columns = pixel_columns(fig)
     for item in profiles:
         name, s, e = _profile_arrays(item)
-        xs, ys = decimate_minmax(s, e, n_bins)
-        ax.plot(xs, ys * UM_PER_MM, lw=0.8, label=name)
+        if s.size > n_columns:  # more samples than pixels: the per-column maximum and the min–max band
+            centre, lo, hi, _ = column_envelope(s, e, n_columns)
+            (line,) = ax.plot(centre, hi * UM_PER_MM, lw=0.8, drawstyle="steps-mid", label=f"{name} (max per column)")
+            ax.fill_between(centre, lo * UM_PER_MM, hi * UM_PER_MM, color=line.get_color(), alpha=0.2, lw=0,
+                            step="mid")
+        else:
+            ax.plot(s, e * UM_PER_MM, lw=0.8, label=name)
     for k, zone in enumerate(zones):
         ax.axvspan(zone.s_start_mm, zone.s_end_mm, color="tab:red", alpha=0.12, lw=0)
         ax.annotate(str(k + 1), (zone.s_peak_mm if np.isfinite(zone.s_peak_mm) else zone.s_start_mm,
@@ -241,14 +260,14 @@ def error_figure(profiles: Sequence[tuple], *, zones: Sequence[Zone] = (), toler
     ax.set_ylabel("error (µm)")
     ax.set_ylim(bottom=0.0)
     ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(title or "Error along the path")
+    ax.set_title(title or "Error along the path", fontsize=10)
     ax.grid(alpha=0.3)
     return fig
 
 
 def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndarray,
                 binding: np.ndarray | None = None, names: dict[int, str] | None = None, *,
-                title: str = "", n_bins: int = DEFAULT_BINS) -> Figure:
+                title: str = "", n_bins: int = DEFAULT_BINS, every_cycle: bool = True) -> Figure:
     """Feed along the path coloured by the binding limit, with the programmed feed (drawn in
     mm/min, the unit of F and of every vcnc figure and table).
 
@@ -262,6 +281,9 @@ def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndar
         is a line, min/max-decimated, each piece between two kept samples in the colour of the
         limit at its end sample; above, it is the per-column envelope of
         :func:`draw_feed_envelope` (min–max band, time mean, binding-limit strip).
+    every_cycle : bool
+        False when the samples are not one per IPO cycle (a min/max-decimated digest): no time
+        mean, and the strip gives the limit at each column's slowest sample.
     """
     s = np.asarray(s_mm, dtype=float)
     feed = per_s_to_per_min(np.asarray(feed_mm_s, dtype=float))
@@ -287,7 +309,7 @@ def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndar
                                  or next(palette))
     idx = minmax_indices(feed, n_bins)
     if envelope:
-        draw_feed_envelope(ax, strip, s, feed, code, colour_of, n_columns)
+        draw_feed_envelope(ax, strip, s, feed, code, colour_of, n_columns, every_cycle=every_cycle)
         ax.tick_params(labelbottom=False)
         ax.autoscale_view()
     elif code is None or idx.size < 2:
@@ -340,6 +362,39 @@ def zone_histogram_figure(groups: Sequence[tuple[str, Sequence[ZoneComparison]]]
     ax.set_ylabel("largest error in the zone (µm)")
     ax.legend(fontsize=8)
     ax.set_title(title or "Errors before and after compensation in the critical zones")
+    ax.grid(axis="y", alpha=0.3)
+    return fig
+
+
+def zone_bars_figure(labels: Sequence[str], series: Sequence[tuple[str, Sequence[float]]], *,
+                     tolerance_mm: float | None = None, title: str = "", note: str = "") -> Figure:
+    """One group of bars per zone, one bar per program: the largest error of each in the zone.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        Zone labels (x ticks), e.g. ``"zone 1\nCAM s 10–12 mm"``.
+    series : sequence of (name, values_mm (len(labels),))
+        Per program, its largest error in each zone, mm (drawn in µm).
+    tolerance_mm : float, optional
+        Horizontal line.
+    note : str
+        A line under the title saying how the zones were chosen.
+    """
+    n = max(len(series), 1)
+    fig = new_figure(min(max(6.0, (0.35 * n + 0.6) * len(labels) + 2.0), 12.8), 4.8)  # <= 1280 px
+    ax = fig.add_subplot()
+    x = np.arange(len(labels))
+    width = 0.8 / n
+    for k, (name, values) in enumerate(series):
+        bars = ax.bar(x - 0.4 + (k + 0.5) * width, np.asarray(values, dtype=float) * UM_PER_MM, width, label=name)
+        ax.bar_label(bars, fmt="%.1f", fontsize=7)
+    if tolerance_mm is not None:
+        ax.axhline(tolerance_mm * UM_PER_MM, color="k", ls="--", lw=0.8, label=f"tolerance {tolerance_mm * UM_PER_MM:g} µm")
+    ax.set_xticks(x, labels, fontsize=7)
+    ax.set_ylabel("largest error in the zone (µm)")
+    ax.legend(fontsize=8)
+    ax.set_title((title or "Largest error per zone") + (f"\n{note}" if note else ""), fontsize=10)
     ax.grid(axis="y", alpha=0.3)
     return fig
 
