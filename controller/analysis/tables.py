@@ -140,17 +140,42 @@ def comparison_table(metrics_list: Sequence[Any], names: Sequence[str], *, basel
     return rows
 
 
-def format_value(value: Any) -> str:
-    """Table text of a value: 4 significant digits for floats, "–" for None."""
+#: Display resolution of each unit: a value smaller than half of it is shown as "0" (it is 0
+#: within rounding: e.g. Er of the CAM program against its own points, 3.9e-14 mm).  Sources: mm
+#: 1e-6 (1 nm, the resolution of the trace CSV, ``TRACE_FORMAT``, and finer than any machine
+#: measures); s 1e-6 (1 µs, 1/2000 of the 2 ms IPO cycle); mm/s, mm/s², mm/s³ 1e-6 (what
+#: 1e-6 mm moved in 1 s); 1/mm 1e-9 (curvature of a 10⁹ mm radius: straight); rad 1e-9; ratio,
+#: share 1e-9 and % 1e-7 (the same 1e-9, in percent).  Other units (counts, "") are not rounded.
+UNIT_RESOLUTION = {"mm": 1e-6, "s": 1e-6, "mm/s": 1e-6, "mm/s²": 1e-6, "mm/s³": 1e-6, "1/mm": 1e-9,
+                   "1/s": 1e-9, "rad": 1e-9, "ratio": 1e-9, "share": 1e-9, "%": 1e-7}
+
+
+def format_value(value: Any, unit: str = "") -> str:
+    """Table text of a value: 4 significant digits for floats, "0" for a float that is 0 within
+    the display resolution of its ``unit`` (:data:`UNIT_RESOLUTION`; exact 0 only for other
+    units), "–" for None or NaN, "yes"/"no" for booleans.  The one rule of every vcnc table
+    (terminal, CSV-free views, HTML report)."""
     if value is None:
         return "–"
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float):
-        if value == 0.0:
+        if value != value:
+            return "–"
+        if abs(value) < 0.5 * UNIT_RESOLUTION.get(unit, 0.0) or value == 0.0:
             return "0"
         return f"{value:.4g}"
     return str(value)
+
+
+def cell_unit(row: Mapping[str, Any], column: str) -> str:
+    """Unit of one cell: "%" for a change column (``... (%)``), else the row's ``"unit"`` (a
+    comparison row), else the unit of the column's name (:func:`unit_of`)."""
+    if column.endswith("(%)"):
+        return "%"
+    if "unit" in row and isinstance(row["unit"], str):
+        return row["unit"]
+    return unit_of(column)
 
 
 def columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -165,7 +190,7 @@ def rich_table(rows: Sequence[Mapping[str, Any]], title: str | None = None):
     for col in cols:
         table.add_column(col, justify="left" if col in ("metric", "unit") else "right")
     for row in rows:
-        table.add_row(*(format_value(row.get(c)) for c in cols))
+        table.add_row(*(format_value(row.get(c), cell_unit(row, c)) for c in cols))
     return table
 
 

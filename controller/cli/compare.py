@@ -84,18 +84,10 @@ def compare_command(
     out_console.print(f"results written to {out}/", markup=False)
 
 
-def _fmt(value) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, bool) or isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if value != value:
-            return "–"
-        if abs(value) < 1e-9:
-            return "0"
-        return f"{value:.4g}"
-    return str(value)
+def _fmt(value, unit: str = "") -> str:
+    from controller.analysis.tables import format_value  # the one rule of every table (0 within rounding)
+
+    return format_value(value, unit)
 
 
 def figure_file_names(figs: dict) -> list[str]:
@@ -123,7 +115,7 @@ def terminal_table(cmp, machine: str, width: int | None = None) -> tuple[FoldTab
     names = [Path(n).stem for n in cmp.names]
     if len(set(names)) != len(names):
         names = list(cmp.names)
-    cells = [[_fmt(row.get(n)) for n in cmp.names] for row in cmp.rows]
+    cells = [[_fmt(row.get(n), row.get("unit", "")) for n in cmp.names] for row in cmp.rows]
     metric_w = max([len("metric")] + [len(str(row.get("metric", ""))) for row in cmp.rows])
     unit_w = max([len("unit")] + [len(str(row.get("unit", ""))) for row in cmp.rows])
     value_w = [max([0] + [len(c[k]) for c in cells]) for k in range(len(names))]
