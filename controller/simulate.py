@@ -143,6 +143,7 @@ def simulate(
     allow_travel: bool = False,
     loop_limit: int | None = None,
     read_progress: Callable[[int, int, int], None] | None = None,
+    cycle_progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Run a program through the virtual controller and the drives.
 
@@ -174,6 +175,9 @@ def simulate(
         :data:`controller.nc.interpreter.LOOP_LIMIT`).
     read_progress : callable, optional
         ``read_progress(lines, bytes_read, bytes_total)`` while the program is read.
+    cycle_progress : callable, optional
+        ``cycle_progress(cycles_done, cycles_total)`` after every chunk of the cycle loop (the
+        total is the set-point stream's IPO cycles, known before the loop starts).
 
     Raises
     ------
@@ -207,7 +211,15 @@ def simulate(
     drives = DriveStream.for_blocks(mach.drives, cycle_s, [b.modal.feedforward for b in prog.blocks],
                                     partial(path.block_at, sorted_input=True))
     checker = LimitChecker.for_plan(limits, samples, profile)
-    cycles = run_cycles(stream, drives, checker, samples.feed_at_sorted, _hooks(on_chunk, watch))
+    counter = None
+    if cycle_progress is not None:
+        done = [0]
+
+        def counter(rows, actual_mm) -> None:
+            done[0] += rows.t_s.size
+            cycle_progress(done[0], stream.n_rows)
+
+    cycles = run_cycles(stream, drives, checker, samples.feed_at_sorted, _hooks(on_chunk, watch, counter))
     if cycles.n_rows < MIN_RUN_CYCLES:
         raise CncError(f"{prog.file}: the program moves {path.length_mm:.3g} mm in {cycles.n_rows} IPO cycles: "
                        f"too short to measure (at least {MIN_RUN_CYCLES} cycles)")

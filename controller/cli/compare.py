@@ -43,7 +43,8 @@ def compare_command(
     total errors and the surface proxies (one column per program)."""
     # imported when the command runs, not with the app: `vcnc --help` and the light commands
     # start without the simulation stack, matplotlib and rich's progress bars
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TaskProgressColumn, TextColumn, TimeElapsedColumn, \
+        TimeRemainingColumn
 
     from controller.analysis.html_report import write_report
     from controller.analysis.tables import write_csv, write_json
@@ -54,11 +55,12 @@ def compare_command(
         out = Path("vcnc-compare")
     if out is not None:
         writable_folder(out)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=err_console,
-                  transient=True) as bar:
-        bar.add_task(f"simulating {len(programs)} programs", total=None)
+    # countable work: the programs (percent and ETA as each run finishes)
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=err_console, transient=True) as bar:
+        task = bar.add_task(f"simulating {len(programs)} programs", total=len(programs))
         cmp = compare([str(p) for p in programs], machine, overrides=set_ or (), reference=reference,
-                      workers=workers)
+                      workers=workers, progress=lambda done, total: bar.update(task, completed=done, total=total))
     table, legend = terminal_table(cmp, machine)
     out_console.print(table)
     for line in legend:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from functools import partial
 from pathlib import Path
 from typing import Annotated, Optional
 
@@ -74,7 +75,8 @@ def simulate_command(
     """Simulate PROGRAM on a machine: cycle time, slowdown and why, following and contour error."""
     # imported when the command runs, not with the app: `vcnc --help` and the light commands
     # start without the simulation stack (scipy, ruckig, ...) and rich's progress bars
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TaskProgressColumn, TextColumn, TimeElapsedColumn, \
+        TimeRemainingColumn
 
     from controller.ipo.limits import RULES
     from controller.simulate import simulate
@@ -87,8 +89,10 @@ def simulate_command(
         writable_folder(out)
     if blocks is not None:
         writable_file(blocks, "the block table")
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                  console=err_console, transient=True) as bar:
+    # the stages as a spinner; the cycle loop (countable: the IPO cycles of the set-point stream)
+    # with a bar, percent and ETA
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=err_console, transient=True) as bar:
         task = bar.add_task("starting", total=None)
 
         from controller.cli.blocks import BlockTimes, write_blocks
@@ -101,7 +105,8 @@ def simulate_command(
             overrides = [*(set_ or ()), *(["cycle.optional_stop=true"] if optional_stop else [])]
             return simulate(program, machine, overrides=overrides, dialect=dialect, start_mm=start_mm,
                             reference=reference, progress=lambda stage: bar.update(task, description=stage),
-                            on_chunk=on_chunk, allow_travel=allow_travel, loop_limit=loop_limit)
+                            on_chunk=on_chunk, allow_travel=allow_travel, loop_limit=loop_limit,
+                            cycle_progress=partial(cycle_bar, bar, []))
 
         if trace:  # every IPO cycle is written while it is simulated (the run keeps only a decimated copy)
             done = []
@@ -128,6 +133,14 @@ def simulate_command(
         out_console.print(f"results written to {out}/", markup=False)
     if strict and strict_failures(result.metrics, allowed):
         raise typer.Exit(EXIT_VIOLATIONS)
+
+
+def cycle_bar(bar, task: list, done: int, total: int) -> None:
+    """``cycle_progress`` hook: an "IPO cycles" task of ``bar`` (a rich Progress), made on the
+    first call (``task`` holds its id), with the cycles done of the total: percent and ETA."""
+    if not task:
+        task.append(bar.add_task("  IPO cycles", total=total))
+    bar.update(task[0], completed=done, total=total)
 
 
 def _both(first, second):

@@ -22,7 +22,8 @@ from __future__ import annotations
 import csv
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
@@ -156,6 +157,7 @@ def compare(
     overrides: Sequence[str] = (),
     reference: str | os.PathLike | None = None,
     workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> Comparison:
     """Simulate and measure several programs on one machine against one CAM reference.
 
@@ -170,6 +172,9 @@ def compare(
     workers : int, optional
         Parallel processes (default: one per program, at most the number of cores; 1 runs
         the programs in this process).
+    progress : callable, optional
+        ``progress(programs_done, programs_total)`` each time a program's run is finished (in
+        the order they finish).
     """
     if not programs:
         raise CncError("compare: give at least one program")
@@ -178,11 +183,20 @@ def compare(
     names = _names(programs)
     jobs = [(str(p), machine, tuple(overrides), cam, n) for p, n in zip(programs, names)]
     n_workers = worker_count(workers, len(jobs))
+    tell = progress or (lambda done, total: None)
     if n_workers > 1:
         with process_pool(n_workers, preload=(__name__,)) as pool:
-            runs = tuple(pool.map(_digest, jobs))
+            futures = [pool.submit(_digest, job) for job in jobs]
+            for done, future in enumerate(as_completed(futures), 1):
+                future.result()  # a failed run raises now (the pool then cancels the rest)
+                tell(done, len(jobs))
+            runs = tuple(f.result() for f in futures)
     else:
-        runs = tuple(_digest(job) for job in jobs)
+        runs = []
+        for job in jobs:
+            runs.append(_digest(job))
+            tell(len(runs), len(jobs))
+        runs = tuple(runs)
     base = Curve.from_samples(runs[0].path_s_mm, runs[0].path_pos_mm, runs[0].path_line)
     e_profiles = []
     for k, run in enumerate(runs):

@@ -59,3 +59,12 @@ def test_short_run_feed_is_a_coloured_line(short_run):
     assert short_run.trajectory.s_mm.size <= pixel_columns(fig)
     assert len(fig.axes) == 1
     assert any(isinstance(c, LineCollection) for c in fig.axes[0].collections)
+
+
+def test_cycle_progress_counts_every_ipo_cycle_to_the_total():
+    calls = []
+    result = simulate("programs/testpiece_linear.mpf", "kx10", cycle_progress=lambda d, t: calls.append((d, t)))
+    totals = {t for _, t in calls}
+    assert len(totals) == 1  # the total is known before the loop and does not change
+    done = [d for d, _ in calls]
+    assert done == sorted(done) and done[-1] == totals.pop() == result.report.ipo_cycles

@@ -38,3 +38,13 @@ def test_zones_come_from_every_program_not_only_the_baseline():
     assert [max(z.er_mm) for z in zones] == sorted((max(z.er_mm) for z in zones), reverse=True)
     assert zones[0].er_mm[1] == pytest.approx(0.2, rel=1e-3)
 
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_compare_progress_counts_the_programs(workers):
+    from controller.study.comparison import compare
+
+    calls = []
+    cmp = compare(["programs/testpiece_linear.mpf", "programs/testpiece_bspline.mpf"], "kx10", workers=workers,
+                  progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(1, 2), (2, 2)] and len(cmp.runs) == 2
