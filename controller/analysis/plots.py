@@ -51,6 +51,19 @@ def pixel_columns(fig: Figure) -> int:
     return max(int(fig.get_figwidth() * fig.dpi), 1)
 
 
+def draw_programmed_feed(ax, s_mm: np.ndarray, feed_mm_min: np.ndarray, n_columns: int, **style) -> None:
+    """The programmed feed (mm/min) along s (mm), dashed: a line up to ``n_columns`` samples, else
+    its per-column minimum and maximum as two step lines (a program alternating cutting feeds
+    and rapids would otherwise fill the figure with vertical strokes)."""
+    s = np.asarray(s_mm, dtype=float)
+    if s.size <= n_columns:
+        ax.plot(s, feed_mm_min, ls="--", label="programmed feed", **style)
+        return
+    centre, lo, hi, _ = column_envelope(s, feed_mm_min, n_columns)
+    ax.plot(centre, hi, ls="--", drawstyle="steps-mid", label="programmed feed (max, min per column)", **style)
+    ax.plot(centre, lo, ls="--", drawstyle="steps-mid", **style)
+
+
 def draw_feed_envelope(ax, strip, s_mm: np.ndarray, feed_mm_min: np.ndarray, code: np.ndarray | None,
                        colour_of: dict[int, tuple[str, str]], n_columns: int, *, every_cycle: bool = True) -> None:
     """A long run's feed as what it is per pixel column: the min–max band and the time-weighted
@@ -297,8 +310,8 @@ def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndar
         strip = fig.add_subplot(grid[1], sharex=ax)
     else:
         ax = fig.add_subplot()
-    xs, ys = decimate_minmax(s, per_s_to_per_min(np.asarray(feed_prog_mm_s, dtype=float)), n_bins)
-    ax.plot(xs, ys, color="0.5", lw=0.8, ls="--", label="programmed feed")
+    draw_programmed_feed(ax, s, per_s_to_per_min(np.asarray(feed_prog_mm_s, dtype=float)), n_columns,
+                         color="0.5", lw=0.8)
     code = None if binding is None else np.asarray(binding, dtype=np.int64)
     colour_of = {}
     if code is not None:

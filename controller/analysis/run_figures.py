@@ -15,7 +15,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 
 from controller.analysis.decimate import column_envelope
-from controller.analysis.plots import BINDING_COLOURS, draw_feed_envelope, pixel_columns
+from controller.analysis.plots import BINDING_COLOURS, draw_feed_envelope, draw_programmed_feed, pixel_columns
 from controller.planner import LimitReason
 from controller.units import per_s_to_per_min
 
@@ -84,7 +84,7 @@ def feed_figure(result) -> Figure:
             ax.plot([], [], color=c, lw=2, label=f"at the {r.name.lower().replace('_', ' ')} limit")
         ax.plot([], [], color=RAMP_COLOUR, lw=2, label="accelerating / braking (path a, j limits)")
         ax.set_xlabel("path length s (mm)")
-    ax.plot(samples.s_mm, per_s_to_per_min(samples.feed_mm_s), color="black", lw=0.6, ls="--", label="programmed feed")
+    draw_programmed_feed(ax, samples.s_mm, per_s_to_per_min(samples.feed_mm_s), n_columns, color="black", lw=0.6)
     ax.set_xlim(0, max(t.s_mm[-1], 1e-9))
     ax.set_ylim(0, per_s_to_per_min(max(t.feed_mm_s.max(), np.median(samples.feed_mm_s))) * 1.25)
     ax.set_ylabel("feed (mm/min)")

@@ -73,3 +73,17 @@ def test_long_feed_is_a_column_envelope_with_the_report_colours():
     from matplotlib.colors import to_rgb
     assert colours <= {to_rgb(plots.BINDING_COLOURS["FEED"]), to_rgb(plots.BINDING_COLOURS["CENTRIPETAL_ACCEL"])}
     assert len(colours) == 2
+
+
+def test_long_programmed_feed_is_its_column_min_and_max():
+    n = 200_000
+    s = np.linspace(0.0, 2000.0, n)
+    prog = np.where((np.arange(n) // 7) % 2 == 0, 5.0, 500.0)  # cutting feed / rapid, alternating fast
+    fig = plots.feed_figure(s, np.minimum(prog, 100.0), prog)
+    ax = fig.axes[0]
+    dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+    assert len(dashed) == 2 and all(ln.get_xdata().size == plots.pixel_columns(fig) for ln in dashed)
+    from controller.units import per_s_to_per_min
+    top, bottom = sorted(dashed, key=lambda ln: -np.nanmax(ln.get_ydata()))
+    assert np.nanmax(top.get_ydata()) == pytest.approx(per_s_to_per_min(500.0))
+    assert np.nanmin(bottom.get_ydata()) == pytest.approx(per_s_to_per_min(5.0))
