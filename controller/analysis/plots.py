@@ -20,7 +20,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from controller.analysis.decimate import DEFAULT_BINS, decimate_minmax, minmax_indices
+from controller.analysis.decimate import DEFAULT_BINS, column_envelope, column_mode, decimate_minmax, minmax_indices
 from controller.nearest import Curve
 from controller.analysis.error_profiles import ErrorProfile, Zone, ZoneComparison
 from controller.analysis.measure import RunArrays, RunMeasures
@@ -42,6 +42,75 @@ def new_figure(width_in: float = 10.0, height_in: float = 5.0) -> Figure:
     fig = Figure(figsize=(width_in, height_in), layout="constrained")
     FigureCanvasAgg(fig)
     return fig
+
+
+
+def pixel_columns(fig: Figure) -> int:
+    """Pixel columns of a figure at its own dpi (width in × dpi): above this many samples a curve
+    along the path is drawn as a per-column envelope (:func:`draw_feed_envelope`)."""
+    return max(int(fig.get_figwidth() * fig.dpi), 1)
+
+
+def draw_programmed_feed(ax, s_mm: np.ndarray, feed_mm_min: np.ndarray, n_columns: int, **style) -> None:
+    """The programmed feed (mm/min) along s (mm), dashed: a line up to ``n_columns`` samples, else
+    its per-column minimum and maximum as two step lines (a program alternating cutting feeds
+    and rapids would otherwise fill the figure with vertical strokes)."""
+    s = np.asarray(s_mm, dtype=float)
+    if s.size <= n_columns:
+        ax.plot(s, feed_mm_min, ls="--", label="programmed feed", **style)
+        return
+    centre, lo, hi, _ = column_envelope(s, feed_mm_min, n_columns)
+    ax.plot(centre, hi, ls="--", drawstyle="steps-mid", label="programmed feed (max, min per column)", **style)
+    ax.plot(centre, lo, ls="--", drawstyle="steps-mid", **style)
+
+
+def draw_feed_envelope(ax, strip, s_mm: np.ndarray, feed_mm_min: np.ndarray, code: np.ndarray | None,
+                       colour_of: dict[int, tuple[str, str]], n_columns: int, *, every_cycle: bool = True) -> None:
+    """A long run's feed as what it is per pixel column: the min–max band and the time-weighted
+    mean feed; below it (``strip``, an axes sharing x) the binding limit that holds longest in
+    each column (legend entries "strip: <limit>" on ``ax``).  With ``every_cycle`` False (the
+    samples are a min/max decimation, e.g. a comparison digest) the band is still exact, but no
+    mean is drawn and the strip shows the limit at each column's slowest sample.
+
+    Parameters
+    ----------
+    ax, strip : matplotlib Axes
+        The feed axes and a thin axes under it (its y axis is hidden).
+    s_mm, feed_mm_min : ndarray, shape (N,)
+        Path position (mm) and feed (mm/min), one sample per IPO cycle (so a column's mean is the
+        mean over time) if ``every_cycle``.
+    code : ndarray of int, shape (N,), optional
+        A non-negative code per sample (the binding limit); ``colour_of`` code -> (label, colour).
+    n_columns : int
+        Number of columns over the s range (:func:`pixel_columns`).
+    """
+    s = np.asarray(s_mm, dtype=float)
+    x_range = (float(s.min()), float(s.max())) if s.size else (0.0, 1.0)
+    centre, lo, hi, mean = column_envelope(s, feed_mm_min, n_columns, x_range)
+    ax.fill_between(centre, lo, hi, color="#9ecae1", lw=0, step="mid",
+                    label="feed: min–max in each pixel column")
+    for edge in (lo, hi):  # the band's edges, visible where it is one pixel thin (constant feed)
+        ax.plot(centre, edge, color="#6baed6", lw=0.6, drawstyle="steps-mid")
+    if every_cycle:
+        ax.plot(centre, mean, color="#08519c", lw=0.8, drawstyle="steps-mid", label="feed: time mean per column")
+    width = (x_range[1] - x_range[0]) / n_columns if x_range[1] > x_range[0] else 1.0
+    if code is not None and s.size:
+        if every_cycle:
+            mode = column_mode(s, code, n_columns, x_range)
+        else:  # the code at each column's slowest sample
+            col = np.clip(((s - x_range[0]) / width).astype(np.int64), 0, n_columns - 1)
+            order = np.lexsort((feed_mm_min, col))  # by column, then feed: each column's first is its slowest
+            first = order[np.r_[True, col[order][1:] != col[order][:-1]]]
+            mode = np.full(n_columns, -1, dtype=np.int64)
+            mode[col[first]] = np.asarray(code, dtype=np.int64)[first]
+        shown = mode >= 0
+        strip.bar(centre[shown], 1.0, width=width, color=[colour_of[int(c)][1] for c in mode[shown]], lw=0)
+        for c in sorted(set(int(c) for c in mode[shown])):  # legend entries on the feed axes
+            ax.add_patch(Rectangle((0, 0), 0, 0, color=colour_of[c][1], label=f"strip: {colour_of[c][0]}"))
+        strip.set_ylabel("limit", fontsize=7, rotation=0, ha="right", va="center")
+    strip.set_yticks([])
+    strip.set_ylim(0.0, 1.0)
+    strip.set_xlim(*x_range)
 
 
 def _path_indices(xy: np.ndarray, n_bins: int) -> np.ndarray:
@@ -171,7 +240,8 @@ def _profile_arrays(item) -> tuple[str, np.ndarray, np.ndarray]:
 
 def error_figure(profiles: Sequence[tuple], *, zones: Sequence[Zone] = (), tolerance_mm: float | None = None,
                  title: str = "", n_bins: int = DEFAULT_BINS) -> Figure:
-    """Error along the path, in µm, for one or more profiles.
+    """Error along the path, in µm, for one or more profiles (above one sample per pixel
+    column, each profile is its per-column maximum over a light min–max band).
 
     Parameters
     ----------
@@ -183,10 +253,16 @@ def error_figure(profiles: Sequence[tuple], *, zones: Sequence[Zone] = (), toler
     """
     fig = new_figure(10.0, 4.5)
     ax = fig.add_subplot()
+    n_columns = pixel_columns(fig)
     for item in profiles:
         name, s, e = _profile_arrays(item)
-        xs, ys = decimate_minmax(s, e, n_bins)
-        ax.plot(xs, ys * UM_PER_MM, lw=0.8, label=name)
+        if s.size > n_columns:  # more samples than pixels: the per-column maximum and the min–max band
+            centre, lo, hi, _ = column_envelope(s, e, n_columns)
+            (line,) = ax.plot(centre, hi * UM_PER_MM, lw=0.8, drawstyle="steps-mid", label=f"{name} (max per column)")
+            ax.fill_between(centre, lo * UM_PER_MM, hi * UM_PER_MM, color=line.get_color(), alpha=0.2, lw=0,
+                            step="mid")
+        else:
+            ax.plot(s, e * UM_PER_MM, lw=0.8, label=name)
     for k, zone in enumerate(zones):
         ax.axvspan(zone.s_start_mm, zone.s_end_mm, color="tab:red", alpha=0.12, lw=0)
         ax.annotate(str(k + 1), (zone.s_peak_mm if np.isfinite(zone.s_peak_mm) else zone.s_start_mm,
@@ -197,14 +273,14 @@ def error_figure(profiles: Sequence[tuple], *, zones: Sequence[Zone] = (), toler
     ax.set_ylabel("error (µm)")
     ax.set_ylim(bottom=0.0)
     ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(title or "Error along the path")
+    ax.set_title(title or "Error along the path", fontsize=10)
     ax.grid(alpha=0.3)
     return fig
 
 
 def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndarray,
                 binding: np.ndarray | None = None, names: dict[int, str] | None = None, *,
-                title: str = "", n_bins: int = DEFAULT_BINS) -> Figure:
+                title: str = "", n_bins: int = DEFAULT_BINS, every_cycle: bool = True) -> Figure:
     """Feed along the path coloured by the binding limit, with the programmed feed (drawn in
     mm/min, the unit of F and of every vcnc figure and table).
 
@@ -213,33 +289,53 @@ def feed_figure(s_mm: np.ndarray, feed_mm_s: np.ndarray, feed_prog_mm_s: np.ndar
     s_mm, feed_mm_s, feed_prog_mm_s : ndarray, shape (N,)
         Path position (mm), feed and programmed feed (mm/s) per IPO cycle.
     binding : ndarray of int, shape (N,), optional
-        Binding-limit code per cycle, ``names`` code -> name.  The feed is min/max-decimated and
-        each piece between two kept samples takes the colour of the limit at its end sample.
+        Binding-limit code per cycle (>= 0), ``names`` code -> name (the colours of
+        ``BINDING_COLOURS``).  Up to one sample per pixel column (:func:`pixel_columns`) the feed
+        is a line, min/max-decimated, each piece between two kept samples in the colour of the
+        limit at its end sample; above, it is the per-column envelope of
+        :func:`draw_feed_envelope` (min–max band, time mean, binding-limit strip).
+    every_cycle : bool
+        False when the samples are not one per IPO cycle (a min/max-decimated digest): no time
+        mean, and the strip gives the limit at each column's slowest sample.
     """
     s = np.asarray(s_mm, dtype=float)
     feed = per_s_to_per_min(np.asarray(feed_mm_s, dtype=float))
     names = names or {}
     fig = new_figure(10.0, 4.5)
-    ax = fig.add_subplot()
-    xs, ys = decimate_minmax(s, per_s_to_per_min(np.asarray(feed_prog_mm_s, dtype=float)), n_bins)
-    ax.plot(xs, ys, color="0.5", lw=0.8, ls="--", label="programmed feed")
-    idx = minmax_indices(feed, n_bins)
-    if binding is None or idx.size < 2:
-        ax.plot(s[idx], feed[idx], lw=0.9, label="feed")
+    n_columns = pixel_columns(fig)
+    envelope = s.size > n_columns
+    if envelope:  # more samples than pixels: a band per column, not overplotted lines
+        grid = fig.add_gridspec(2, 1, height_ratios=[12, 1])
+        ax = fig.add_subplot(grid[0])
+        strip = fig.add_subplot(grid[1], sharex=ax)
     else:
-        code = np.asarray(binding, dtype=np.int64)[idx[1:]]
-        segments = np.stack([np.column_stack([s[idx[:-1]], feed[idx[:-1]]]),
-                             np.column_stack([s[idx[1:]], feed[idx[1:]]])], axis=1)
+        ax = fig.add_subplot()
+    draw_programmed_feed(ax, s, per_s_to_per_min(np.asarray(feed_prog_mm_s, dtype=float)), n_columns,
+                         color="0.5", lw=0.8)
+    code = None if binding is None else np.asarray(binding, dtype=np.int64)
+    colour_of = {}
+    if code is not None:
         palette = iter(["#e377c2", "#7f7f7f", "#bcbd22", "#aec7e8", "#ffbb78"] * 4)
-        colour_of = {}
         for c in np.unique(code):  # one entry per binding limit
             name = names.get(int(c), str(int(c)))
-            colour_of[int(c)] = (name, BINDING_COLOURS.get(name) or next(palette))
-        ax.add_collection(LineCollection(segments, colors=[colour_of[int(c)][1] for c in code], linewidths=1.6))
+            colour_of[int(c)] = (name, BINDING_COLOURS.get(name.upper()) or BINDING_COLOURS.get(name)
+                                 or next(palette))
+    idx = minmax_indices(feed, n_bins)
+    if envelope:
+        draw_feed_envelope(ax, strip, s, feed, code, colour_of, n_columns, every_cycle=every_cycle)
+        ax.tick_params(labelbottom=False)
+        ax.autoscale_view()
+    elif code is None or idx.size < 2:
+        ax.plot(s[idx], feed[idx], lw=0.9, label="feed")
+    else:
+        segments = np.stack([np.column_stack([s[idx[:-1]], feed[idx[:-1]]]),
+                             np.column_stack([s[idx[1:]], feed[idx[1:]]])], axis=1)
+        seg_code = code[idx[1:]]
+        ax.add_collection(LineCollection(segments, colors=[colour_of[int(c)][1] for c in seg_code], linewidths=1.6))
         for name, colour in colour_of.values():
             ax.plot([], [], color=colour, lw=2.0, label=name)
         ax.autoscale_view()
-    ax.set_xlabel("path position s (mm)")
+    (strip if envelope else ax).set_xlabel("path position s (mm)")
     ax.set_ylabel("feed (mm/min)")
     ax.set_ylim(bottom=0.0)
     ax.legend(loc="lower right", fontsize=8, ncol=3)
@@ -279,6 +375,39 @@ def zone_histogram_figure(groups: Sequence[tuple[str, Sequence[ZoneComparison]]]
     ax.set_ylabel("largest error in the zone (µm)")
     ax.legend(fontsize=8)
     ax.set_title(title or "Errors before and after compensation in the critical zones")
+    ax.grid(axis="y", alpha=0.3)
+    return fig
+
+
+def zone_bars_figure(labels: Sequence[str], series: Sequence[tuple[str, Sequence[float]]], *,
+                     tolerance_mm: float | None = None, title: str = "", note: str = "") -> Figure:
+    """One group of bars per zone, one bar per program: the largest error of each in the zone.
+
+    Parameters
+    ----------
+    labels : sequence of str
+        Zone labels (x ticks), e.g. ``"zone 1\nCAM s 10–12 mm"``.
+    series : sequence of (name, values_mm (len(labels),))
+        Per program, its largest error in each zone, mm (drawn in µm).
+    tolerance_mm : float, optional
+        Horizontal line.
+    note : str
+        A line under the title saying how the zones were chosen.
+    """
+    n = max(len(series), 1)
+    fig = new_figure(min(max(6.0, (0.35 * n + 0.6) * len(labels) + 2.0), 12.8), 4.8)  # <= 1280 px
+    ax = fig.add_subplot()
+    x = np.arange(len(labels))
+    width = 0.8 / n
+    for k, (name, values) in enumerate(series):
+        bars = ax.bar(x - 0.4 + (k + 0.5) * width, np.asarray(values, dtype=float) * UM_PER_MM, width, label=name)
+        ax.bar_label(bars, fmt="%.1f", fontsize=7)
+    if tolerance_mm is not None:
+        ax.axhline(tolerance_mm * UM_PER_MM, color="k", ls="--", lw=0.8, label=f"tolerance {tolerance_mm * UM_PER_MM:g} µm")
+    ax.set_xticks(x, labels, fontsize=7)
+    ax.set_ylabel("largest error in the zone (µm)")
+    ax.legend(fontsize=8)
+    ax.set_title((title or "Largest error per zone") + (f"\n{note}" if note else ""), fontsize=10)
     ax.grid(axis="y", alpha=0.3)
     return fig
 

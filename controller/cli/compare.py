@@ -43,7 +43,8 @@ def compare_command(
     total errors and the surface proxies (one column per program)."""
     # imported when the command runs, not with the app: `vcnc --help` and the light commands
     # start without the simulation stack, matplotlib and rich's progress bars
-    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TaskProgressColumn, TextColumn, TimeElapsedColumn, \
+        TimeRemainingColumn
 
     from controller.analysis.html_report import write_report
     from controller.analysis.tables import write_csv, write_json
@@ -54,11 +55,12 @@ def compare_command(
         out = Path("vcnc-compare")
     if out is not None:
         writable_folder(out)
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=err_console,
-                  transient=True) as bar:
-        bar.add_task(f"simulating {len(programs)} programs", total=None)
+    # countable work: the programs (percent and ETA as each run finishes)
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
+                  TimeElapsedColumn(), TimeRemainingColumn(), console=err_console, transient=True) as bar:
+        task = bar.add_task(f"simulating {len(programs)} programs", total=len(programs))
         cmp = compare([str(p) for p in programs], machine, overrides=set_ or (), reference=reference,
-                      workers=workers)
+                      workers=workers, progress=lambda done, total: bar.update(task, completed=done, total=total))
     table, legend = terminal_table(cmp, machine)
     out_console.print(table)
     for line in legend:
@@ -84,18 +86,10 @@ def compare_command(
     out_console.print(f"results written to {out}/", markup=False)
 
 
-def _fmt(value) -> str:
-    if value is None:
-        return "–"
-    if isinstance(value, bool) or isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if value != value:
-            return "–"
-        if abs(value) < 1e-9:
-            return "0"
-        return f"{value:.4g}"
-    return str(value)
+def _fmt(value, unit: str = "") -> str:
+    from controller.analysis.tables import format_value  # the one rule of every table (0 within rounding)
+
+    return format_value(value, unit)
 
 
 def figure_file_names(figs: dict) -> list[str]:
@@ -123,7 +117,7 @@ def terminal_table(cmp, machine: str, width: int | None = None) -> tuple[FoldTab
     names = [Path(n).stem for n in cmp.names]
     if len(set(names)) != len(names):
         names = list(cmp.names)
-    cells = [[_fmt(row.get(n)) for n in cmp.names] for row in cmp.rows]
+    cells = [[_fmt(row.get(n), row.get("unit", "")) for n in cmp.names] for row in cmp.rows]
     metric_w = max([len("metric")] + [len(str(row.get("metric", ""))) for row in cmp.rows])
     unit_w = max([len("unit")] + [len(str(row.get("unit", ""))) for row in cmp.rows])
     value_w = [max([0] + [len(c[k]) for c in cells]) for k in range(len(names))]
