@@ -34,7 +34,7 @@ from controller.analysis import Curve, compensation_change, deviation_profile
 from controller.analysis.decimate import minmax_indices
 from controller.analysis.tables import comparison_table
 from controller.errors import CncError
-from controller.nc import read_program
+from controller.nc import MachineFrame, read_program
 from controller.path import PathSettings, build_path
 from controller.analysis.run_report import cam_points, reference_step_mm
 from controller.simulate import simulate
@@ -82,10 +82,11 @@ class Comparison:
         return [dict(run.metrics, program=run.name) for run in self.runs]
 
 
-def read_reference(reference: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+def read_reference(reference: str | os.PathLike, machine=None) -> tuple[np.ndarray, np.ndarray]:
     """CAM reference polyline from an NC program (its programmed points) or a CSV of points.
 
-    A CSV has a header row with ``x_mm,y_mm,z_mm`` (and optionally ``line``) and at least two
+    An NC program is read in the frame of ``machine`` (a MachineModel: its work offsets, as the
+    simulations are; default none, program coordinates).  A CSV has a header row with ``x_mm,y_mm,z_mm`` (and optionally ``line``) and at least two
     rows of finite numbers; anything else is a :class:`CncError` naming the file, row and column.
     """
     path = FilePath(reference)
@@ -93,7 +94,8 @@ def read_reference(reference: str | os.PathLike) -> tuple[np.ndarray, np.ndarray
         raise CncError(f"{reference}: no such reference file")
     if path.suffix.lower() == ".csv":
         return _reference_csv(path)
-    prog = read_program(path)
+    frame = None if machine is None else MachineFrame.from_setup(machine.setup)
+    prog = read_program(path, frame=frame)
     return cam_points(prog, build_path(prog.blocks, PathSettings()))
 
 
@@ -178,8 +180,8 @@ def compare(
     """
     if not programs:
         raise CncError("compare: give at least one program")
-    load_machine(machine, overrides)  # a bad machine or override fails before any work
-    cam = read_reference(reference) if reference is not None else read_reference(programs[0])
+    model = load_machine(machine, overrides)  # a bad machine or override fails before any work
+    cam = read_reference(reference if reference is not None else programs[0], model)
     names = _names(programs)
     jobs = [(str(p), machine, tuple(overrides), cam, n) for p, n in zip(programs, names)]
     n_workers = worker_count(workers, len(jobs))

@@ -48,7 +48,7 @@ from controller import __version__
 from controller.compensation import compensate_program
 from controller.errors import CncError
 from controller.io import atomic_write_text
-from controller.nc import read_program
+from controller.nc import MachineFrame, read_program
 from controller.simulate import simulate
 from controller.study.pool import process_pool, worker_count
 from controller.study.sweep_spec import Point, Sweep, code_fingerprint, label
@@ -185,7 +185,8 @@ def _run_point(sweep: Sweep, point: Point) -> dict[str, Any]:
     data = sweep.program_bytes
     if point.tolerance_mm is not None:
         data, extra = _compensated(sweep, point.tolerance_mm, machine)
-    program = read_program(name, text=data.decode("latin-1"), start_mm=tuple(machine.start_mm))
+    program = read_program(name, text=data.decode("latin-1"), start_mm=tuple(machine.start_mm),
+                           frame=MachineFrame.from_setup(machine.setup))  # as simulate() reads a file
     result = simulate(program, machine, step_mm=sweep.step_mm)
     return {**numeric_metrics(result.metrics), **extra}
 
