@@ -6,6 +6,7 @@ import pytest
 
 from controller.analysis.plots import new_figure
 from controller.io import atomic_write, atomic_write_bytes, atomic_write_text, write_figure
+from controller.io import check_writable_folder
 
 
 def test_text_is_utf8_and_bytes_are_kept_as_they_are(tmp_path):
@@ -59,7 +60,6 @@ def test_figures_take_their_format_from_the_suffix(tmp_path):
 
 
 def test_a_writable_folder_check_leaves_nothing_behind(tmp_path):
-    from controller.io import check_writable_folder
 
     target = tmp_path / "a" / "b" / "c"
     assert check_writable_folder(target) == target
@@ -77,7 +77,6 @@ def test_a_writable_folder_check_leaves_nothing_behind(tmp_path):
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
 def test_a_read_only_folder_is_not_writable(tmp_path):
-    from controller.io import check_writable_folder
 
     ro = tmp_path / "ro"
     ro.mkdir(mode=0o555)

@@ -55,11 +55,10 @@ from controller.units import S_PER_MIN
 MAX_ERRORS = 20  # errors kept (all are counted)
 #: Lines a program may execute again (loop passes, subprogram repeats) before the reader calls
 #: it an endless loop: a simulator setting, not a controller one (a real controller runs on).
-#: The reader executes 30,000 to 200,000 lines a second (expressions are the slow ones: a counter
-#: loop ``R1=R1+1 / G1 X=R1/1000 / GOTOB`` runs at about 29,000 on one core), so an endless loop
-#: that changes its state stops within about 1 s, and within the 2 s of issue 16 on a loaded
-#: machine; no program of the corpus executes more than 5,000 lines again.  Longer loops raise it
-#: (``--loop-limit``).
+#: The limit is a count, not a time, so the result does not depend on the machine; 25,000 keeps
+#: an expression-heavy counter loop under the 2 s of issue 16 (the reader's rates are in
+#: tests/benchmarks/RESULTS.md), and no program of the corpus executes more than 5,000 lines
+#: again.  Longer loops raise it (``--loop-limit``).
 LOOP_LIMIT = 25_000
 #: Lines between two calls of the ``progress`` callback of :class:`Interpreter`.
 PROGRESS_LINES = 1 << 16

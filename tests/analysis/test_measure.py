@@ -11,6 +11,10 @@ from controller.analysis.tables import comparison_table, write_json
 from controller.nearest import Curve
 from controller.analysis.measure import RunArrays, measure_run
 from controller.planner.types import LimitReason
+from controller.analysis import plots
+from controller.analysis.html_report import write_report
+from controller.analysis.error_profiles import contour_error, deviation_profile, local_deviation
+from controller.nearest import project, project_local, project_to_polyline
 
 R_MM, F_MM_S, DT = 10.0, 50.0, 0.001
 NAMES = {int(r): r.name for r in LimitReason}
@@ -85,8 +89,6 @@ def test_run_arrays_validate_shapes():
 
 
 def test_run_figures(tmp_path):
-    from controller.analysis import plots
-    from controller.analysis.html_report import write_report
 
     run = run_on_circle()
     theta = np.linspace(0.0, 2 * np.pi, 73)
@@ -104,8 +106,6 @@ def test_measure_run_is_its_local_measures_and_their_distances_are_the_global_on
     # measure_run = the separate local measures (homes: the CAM points' global feet on the path,
     # made non-decreasing); on this circle, which retraces nothing, every distance is the global
     # one (the closing point s = 0 = 2πR is only placed at its own pass: sorted errors compared)
-    from controller.analysis.error_profiles import contour_error, deviation_profile, local_deviation
-    from controller.nearest import project, project_local, project_to_polyline
 
     run = run_on_circle()
     rng = np.random.default_rng(8)

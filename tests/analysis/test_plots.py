@@ -12,6 +12,9 @@ from matplotlib.figure import Figure
 from controller.analysis import plots
 from controller.analysis.error_profiles import ErrorProfile, Zone, ZoneComparison
 from controller.analysis.slowdown import FeedHistogram
+from matplotlib.collections import LineCollection, PolyCollection
+from controller.units import per_s_to_per_min
+from matplotlib.colors import to_rgb
 
 
 def test_figures_are_figures():
@@ -52,9 +55,7 @@ def test_analysis_does_not_import_pyplot():
 
 
 def test_long_feed_is_a_column_envelope_with_the_report_colours():
-    from matplotlib.collections import LineCollection, PolyCollection
 
-    from controller.units import per_s_to_per_min
 
     n = 300_000
     s = np.linspace(0.0, 3000.0, n)
@@ -70,7 +71,6 @@ def test_long_feed_is_a_column_envelope_with_the_report_colours():
     assert not [c for c in ax.collections if isinstance(c, LineCollection)]
     # the strip takes the report's colour of each limit, whatever the case of its name
     colours = {tuple(p.get_facecolor()[:3]) for p in strip.patches}
-    from matplotlib.colors import to_rgb
     assert colours <= {to_rgb(plots.BINDING_COLOURS["FEED"]), to_rgb(plots.BINDING_COLOURS["CENTRIPETAL_ACCEL"])}
     assert len(colours) == 2
 
@@ -83,7 +83,6 @@ def test_long_programmed_feed_is_its_column_min_and_max():
     ax = fig.axes[0]
     dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
     assert len(dashed) == 2 and all(ln.get_xdata().size == plots.pixel_columns(fig) for ln in dashed)
-    from controller.units import per_s_to_per_min
     top, bottom = sorted(dashed, key=lambda ln: -np.nanmax(ln.get_ydata()))
     assert np.nanmax(top.get_ydata()) == pytest.approx(per_s_to_per_min(500.0))
     assert np.nanmin(bottom.get_ydata()) == pytest.approx(per_s_to_per_min(5.0))

@@ -12,6 +12,9 @@ import controller.nc
 from controller import __version__
 from controller.cli.app import COMMANDS, app, main
 from controller.cli.console import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED
+from controller.cli.options import LoopLimitOption
+from controller.nc.interpreter import LOOP_LIMIT
+from controller.cli import console
 
 PROGRAM = "G1 X10 F3000\nM30\n"
 REPO = Path(__file__).resolve().parents[2]
@@ -94,14 +97,11 @@ def test_help_texts_name_values_by_their_metavar_not_a_python_type(argv, capsys)
 
 
 def test_the_loop_limit_default_in_the_help_is_the_readers():
-    from controller.cli.options import LoopLimitOption
-    from controller.nc.interpreter import LOOP_LIMIT
 
     assert f"(default {LOOP_LIMIT})" in LoopLimitOption.__metadata__[0].help
 
 
 def test_the_help_lists_every_exit_code(capsys):
-    from controller.cli import console
 
     assert main(["--help"]) == 0
     out = " ".join(capsys.readouterr().out.split())

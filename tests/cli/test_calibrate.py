@@ -9,24 +9,12 @@ import pytest
 from controller.cli.app import main
 from controller.cli.calibrate import group_inputs
 from controller.errors import CncError
-from machine_models import load_machine, machine_from_dict
-from tests.validation.synthetic import simulated_log
-from tests.validation.test_calibrate import PROGRAM
+from machine_models import machine_from_dict
+from tests.validation.test_calibrate import case_files  # noqa: F401 (the fixture: a log of a known acceleration)
 
 
-@pytest.fixture
-def files(tmp_path):
-    prog = tmp_path / "acc.nc"
-    prog.write_text(PROGRAM)
-    true = load_machine("kx10", [f"axes.{a}.max_accel_mm_s2=1500" for a in "xyz"])
-    text, _ = simulated_log(prog, true)
-    log = tmp_path / "acc.shdr"
-    log.write_text(text)
-    return prog, log
-
-
-def test_calibrate_writes_the_fitted_model(tmp_path, files, capsys):
-    prog, log = files
+def test_calibrate_writes_the_fitted_model(tmp_path, case_files, capsys):
+    prog, log = case_files
     out = tmp_path / "fitted.toml"
     assert main(["calibrate", str(prog), str(log), "-m", "kx10", "--fit", "axes.*.max_accel_mm_s2",
                  "--set", "controller.lookahead_blocks=50", "-o", str(out)]) == 0
@@ -37,8 +25,8 @@ def test_calibrate_writes_the_fitted_model(tmp_path, files, capsys):
     assert "axes.*.max_accel_mm_s2" in text and "residual per program" in text and "fitted model written" in text
 
 
-def test_inputs_are_programs_each_followed_by_its_logs(tmp_path, files):
-    prog, log = files
+def test_inputs_are_programs_each_followed_by_its_logs(tmp_path, case_files):
+    prog, log = case_files
     assert group_inputs([prog, log, log, prog, log]) == [(prog, [log, log]), (prog, [log])]
     for items, message in [([log, prog], "must follow the NC program"), ([prog], "no log follows"),
                            ([prog, log, prog], "no log follows"), ([tmp_path / "none"], "no such file")]:
@@ -46,8 +34,8 @@ def test_inputs_are_programs_each_followed_by_its_logs(tmp_path, files):
             group_inputs(items)
 
 
-def test_bad_inputs_are_exit_2(tmp_path, files, capsys):
-    prog, log = files
+def test_bad_inputs_are_exit_2(tmp_path, case_files, capsys):
+    prog, log = case_files
     out = tmp_path / "m.toml"
     assert main(["calibrate", str(prog), str(log), "--fit", "controller.lookahead_blocks", "-o", str(out)]) == 2
     assert "not a continuous number" in capsys.readouterr().err

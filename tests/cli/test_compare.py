@@ -8,6 +8,10 @@ import json
 import pytest
 
 from controller.cli.app import main
+from types import SimpleNamespace
+from controller.cli.compare import terminal_table
+from rich.console import Console
+import controller.study.comparison as comparison
 
 
 def test_cli_writes_json_csv_figures_and_report(programs, tmp_path):
@@ -38,9 +42,7 @@ def test_the_same_program_twice_is_two_columns(programs, tmp_path, capsys):
 
 
 def test_the_terminal_table_shortens_names_only_while_they_stay_distinct():
-    from types import SimpleNamespace
 
-    from controller.cli.compare import terminal_table
 
     def headers(names):
         cmp = SimpleNamespace(names=names, reference="r", rows=[{"metric": "m", "unit": "", **dict.fromkeys(names, 1)}])
@@ -52,11 +54,8 @@ def test_the_terminal_table_shortens_names_only_while_they_stay_distinct():
 
 
 def test_long_names_fit_80_columns_whole_in_a_legend():
-    from types import SimpleNamespace
 
-    from rich.console import Console
 
-    from controller.cli.compare import terminal_table
 
     names = [f"finishing_pass_customer_part_4711_revision_{r}_with_a_long_name.mpf" for r in "BC"] + ["s.mpf"]
     rows = [{"metric": "time_share_below_90pct_with_a_longer_name", "unit": "share", **dict.fromkeys(names, 0.1234)},
@@ -107,7 +106,6 @@ def test_a_bad_reference_csv_is_a_located_error(programs, tmp_path, capsys, text
 
 
 def test_an_unwritable_out_is_exit_3_before_any_simulation(programs, monkeypatch, capsys):
-    import controller.study.comparison as comparison
 
     monkeypatch.setattr(comparison, "compare", lambda *a, **k: pytest.fail("simulated first"))
     assert main(["compare", *map(str, programs), "--out", "/proc/vcnc-cmp"]) == 3

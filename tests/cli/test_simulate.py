@@ -10,6 +10,15 @@ import pytest
 import numpy as np
 
 from controller.cli.app import main
+import dataclasses
+import controller.simulate as sim
+from controller.ipo.limits import KNEE_RULE, TRANSITION_RULE, LimitReport, LimitViolation
+from controller.ipo.limits import RULES
+from machine_models import load_machine
+import io
+from rich.console import Console
+from controller.cli.simulate import print_summary
+from controller.simulate import simulate
 
 
 def test_cli_writes_metrics_trace_and_plots(tmp_path, capsys):
@@ -52,9 +61,7 @@ def test_cli_bad_program_exit_2_and_unwritable_output_exit_3(tmp_path, capsys):
 
 def _with_limits(monkeypatch, report):
     """``simulate`` as it is, its limit report replaced by ``report``."""
-    import dataclasses
 
-    import controller.simulate as sim
 
     real = sim.simulate
 
@@ -66,7 +73,6 @@ def _with_limits(monkeypatch, report):
 
 
 def test_strict_exits_1_on_a_violation_or_an_exemption_not_allowed(tmp_path, monkeypatch, capsys):
-    from controller.ipo.limits import KNEE_RULE, TRANSITION_RULE, LimitReport, LimitViolation
 
     prog = tmp_path / "p.mpf"
     prog.write_text("G1 X10 F3000\nM30\n")
@@ -84,7 +90,6 @@ def test_strict_exits_1_on_a_violation_or_an_exemption_not_allowed(tmp_path, mon
 
 
 def test_allow_names_an_unknown_rule_exit_2_with_the_valid_ones(tmp_path, capsys):
-    from controller.ipo.limits import RULES
 
     prog = tmp_path / "p.mpf"
     prog.write_text("G1 X10 F3000\nM30\n")
@@ -141,7 +146,6 @@ def test_axis_limit_use_equals_the_finite_differences_of_the_trace_on_a_dense_po
     assert main(["simulate", str(prog), "--out", str(out), "--trace", "--set", f"controller.ipo_cycle_s={ipo_s}"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["ipo_cycle_s"] == ipo_s
-    from machine_models import load_machine
 
     ax = load_machine("kx10").axes.x  # every axis has the same limits on kx10
     limits = {"velocity": ax.max_velocity_mm_s, "acceleration": ax.max_accel_mm_s2, "jerk": ax.max_jerk_mm_s3}
@@ -226,7 +230,6 @@ def test_a_path_outside_the_travel_is_an_error_or_with_allow_travel_a_violation(
 
 
 def test_an_unwritable_out_is_exit_3_before_any_work(tmp_path, monkeypatch, capsys):
-    import controller.simulate as sim
 
     monkeypatch.setattr(sim, "simulate", lambda *a, **k: pytest.fail("simulated before the output was checked"))
     prog = tmp_path / "p.mpf"
@@ -259,12 +262,8 @@ def test_optional_stop_switch_makes_m1_stop(tmp_path, capsys):
 
 
 def test_the_summary_shows_a_long_program_name_whole_at_80_columns(tmp_path):
-    import io
 
-    from rich.console import Console
 
-    from controller.cli.simulate import print_summary
-    from controller.simulate import simulate
 
     prog = tmp_path / ("finishing_pass_customer_part_4711_revision_B_" + "x" * 40 + ".mpf")
     prog.write_text("G1 X10 F3000\nG1 Y10\n")

@@ -7,6 +7,7 @@ import pytest
 from controller.nc import Motion
 from controller.nc.canned import PECK_CLEARANCE_MM, CycleState, expand_hole
 from tests.nc.reading import blocks, errors
+from controller.nc.canned import REVERSAL
 
 
 def test_drilling_cycle_g81_g98_absolute():
@@ -52,7 +53,6 @@ def test_expand_hole_g73_chip_break_retract():
 
 
 def test_rigid_tapping_g84_moves_feed_down_reverse_feed_out():
-    from controller.nc.canned import REVERSAL
 
     got = blocks("G21 G0 X0 Y0 Z10\nS500 M3\nG99 G84 X10 Y5 R2 Z-10 P250 F500\nG74 X20\nG80", "fanuc")
     moves = [(b.motion, b.end_mm, b.stop_code, b.dwell_s) for b in got if b.line == 3]
@@ -78,7 +78,6 @@ def test_tapping_feed_per_revolution_is_the_pitch():
 
 
 def test_sinumerik_cycle84_taps_at_the_current_position():
-    from controller.nc.canned import REVERSAL
 
     got = blocks("G0 X10 Y5 Z20\nS800 M3\nCYCLE84(20, 0, 2, -12, , 0.5, 3, , 1.25, 0, 400, 800)\nG0 X30")
     moves = [(b.motion, b.end_mm, b.stop_code, b.dwell_s, b.feed_mm_s) for b in got if b.line == 3]

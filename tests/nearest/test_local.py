@@ -11,6 +11,8 @@ from hypothesis import strategies as st
 
 from controller.nearest import LOCAL_REACH, Curve, local_window_mm, project_local, project_to_polyline
 from tests.nearest.test_property import brute_polyline
+from controller.nearest.local import _longest_non_decreasing
+from controller.nearest import ordered_homes
 
 
 def point_at(pts: np.ndarray, s: np.ndarray, s_mm: float) -> np.ndarray:
@@ -142,7 +144,6 @@ def test_each_point_is_measured_against_its_own_pass():
 @settings(max_examples=200, deadline=None)
 @given(x=st.lists(st.integers(0, 6), min_size=0, max_size=25))
 def test_longest_non_decreasing_subsequence_equals_dynamic_programming(x):
-    from controller.nearest.local import _longest_non_decreasing
 
     x = np.asarray(x, dtype=float)
     got = _longest_non_decreasing(x)
@@ -158,7 +159,6 @@ def test_longest_non_decreasing_subsequence_equals_dynamic_programming(x):
 def test_ordered_homes_follow_the_path_where_a_point_is_nearer_to_another_pass():
     # an out-and-back path along x with the return 0.05 mm above; the CAM points of the way out,
     # in order, but the third lies 0.04 mm up: nearer to the way back than to its own pass
-    from controller.nearest import ordered_homes
 
     path = Curve.from_points(np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 0.05, 0.0], [0.0, 0.05, 0.0]]))
     cam = np.array([[1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [3.0, 0.04, 0.0], [4.0, 0.0, 0.0], [5.0, 0.0, 0.0]])

@@ -15,6 +15,9 @@ from tests.support.analytic_paths import AnalyticPath, Helix, Line
 from controller.planner.reference import reference_time
 from controller.planner.scurve import scurve_distance_mm
 from controller.planner.soft import initial_critical_points, s_curve_passes
+from controller.nc import read_program
+from controller.planner import reference as ref_mod
+from controller.simulate import simulate
 
 LIM = PlannerLimits(v_max_mm_s=(1000.0,) * 3, a_max_mm_s2=(3000.0,) * 3, j_max_mm_s3=(50000.0,) * 3,
                     max_path_jerk_mm_s3=1e9, lookahead_blocks=1000, chord_tolerance_mm=0.01)
@@ -220,9 +223,6 @@ def test_closed_form_step_matches_ruckig():
 def test_a_toppra_failure_leaves_no_reference_time_and_warns_instead_of_refusing_the_run(monkeypatch):
     """toppra failing on a section is the reference's problem, not the program's: the run goes on,
     the metrics carry no reference time, a ReferenceWarning names the section's NC line."""
-    from controller.nc import read_program
-    from controller.planner import reference as ref_mod
-    from controller.simulate import simulate
 
     prog = read_program("t.mpf", text="G1 X20 F3000\nG9 X40 Y5\nG1 X60\nM30", dialect="sinumerik")
     ok = simulate(prog, "kx10", reference=True)

@@ -8,6 +8,12 @@ import pytest
 
 from controller.planner import LimitReason, PlannerLimits, Profile, plan_feed, velocity_limit
 from tests.support.analytic_paths import AnalyticPath, Line
+from controller.nc import read_program
+from controller.path import PathSettings, build_path
+from controller.planner import path_samples
+from machine_models import load_machine
+from controller.planner import pieces
+from controller.simulate import simulate
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "planner"
 
@@ -17,10 +23,6 @@ LIM = PlannerLimits(v_max_mm_s=(500.0,) * 3, a_max_mm_s2=(3000.0,) * 3, j_max_mm
 
 
 def _program_samples(name: str, overrides=()):
-    from controller.nc import read_program
-    from controller.path import PathSettings, build_path
-    from controller.planner import path_samples
-    from machine_models import load_machine
 
     machine = load_machine("kx10", list(overrides))
     path = build_path(read_program(DATA / name).blocks, PathSettings.from_machine(machine))
@@ -85,7 +87,6 @@ def _line_samples():
 def test_ruckig_takes_over_a_failed_closed_form(monkeypatch):
     """The closed-form piece solver is checked row by row; a row that does not end where it
     should is re-solved by ruckig (the safety net), and the plan is the same."""
-    from controller.planner import pieces
 
     smp = _line_samples()
     good = plan_feed(smp, LIM)
@@ -117,8 +118,6 @@ def test_a_longer_lookahead_is_never_slower_at_knee_jerk_caps():
     """The knee-jerk neighbourhood 3·T_ipo·v used the largest velocity limit of the whole range: once
     the look-ahead no longer cut the G0's rapid speed (17 blocks and more), every knee summed more
     neighbours and the run got slower (0.912 s → 0.948 s). It uses the knee's own bound now."""
-    from controller.nc import read_program
-    from controller.simulate import simulate
 
     prog = read_program("knees.mpf", text=KNEE_RUN, dialect="sinumerik")
     times = [simulate(prog, "kx10", overrides=[f"controller.lookahead_blocks={n}"]).metrics for n in (5, 16, 17, 100)]

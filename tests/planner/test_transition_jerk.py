@@ -11,6 +11,9 @@ import pytest
 from controller.nc import read_program
 from controller.planner import LimitReason
 from controller.simulate import simulate
+import dataclasses
+from machine_models import load_machine
+from controller.planner.velocity_limit import knee_jerk_cap
 
 # a line along +x, then a quarter circle of R = 5 mm tangent to it (centre (20, 5)), then a line
 PROGRAM = "G1 X20 F4800\nG3 X25 Y5 CR=5\nG1 Y30\nM30"
@@ -50,9 +53,7 @@ def test_a_larger_transition_jerk_lets_the_jump_pass_faster():
 
 
 def test_an_axis_without_a_transition_jerk_gives_no_cap_from_that_axis():
-    import dataclasses
 
-    from machine_models import load_machine
 
     mach = load_machine("kx10")
     no_y = dataclasses.replace(mach, axes=dataclasses.replace(
@@ -77,7 +78,6 @@ def _knee_jerk_brute(v, dt, dk, t_ipo, n_phi=2001):
 
 @pytest.mark.parametrize("dt, dk", [(0.3, 0.0), (0.0, 0.2), (0.05, 0.2), (0.2, 0.02), (0.01, 1.0), (-0.1, 0.3)])
 def test_knee_jerk_cap_is_the_speed_at_which_the_brute_force_jerk_reaches_the_limit(dt, dk):
-    from controller.planner.velocity_limit import knee_jerk_cap
 
     t_ipo, j = 0.002, 50_000.0
     v = float(knee_jerk_cap(np.array([abs(dt)]), np.array([abs(dk)]), np.array([j]), t_ipo)[0])
@@ -87,7 +87,6 @@ def test_knee_jerk_cap_is_the_speed_at_which_the_brute_force_jerk_reaches_the_li
 
 
 def test_knee_jerk_cap_without_any_jump_is_infinite():
-    from controller.planner.velocity_limit import knee_jerk_cap
 
     assert np.isinf(knee_jerk_cap(np.zeros(1), np.zeros(1), np.ones(1), 0.002)).all()
 
@@ -96,7 +95,6 @@ def test_a_line_meeting_an_arc_at_a_corner_is_capped_by_both_jumps_in_soft():
     """A G64 SOFT knee where a line 3° off +y meets a half circle of R = 2 mm starting along +y:
     the knee's cap counts the centripetal step v²·|ΔK_i| (ΔK = (1/R, 0, 0)) as well as the
     velocity jump v·|ΔT_i|, and the set-point jerk near the knee stays within j_max + J_trans."""
-    from controller.planner.velocity_limit import knee_jerk_cap
 
     ang, radius = math.radians(3.0), 2.0
     xk, yk = 20.0 * math.sin(ang), 20.0 * math.cos(ang)

@@ -13,6 +13,8 @@ from controller.study.testpiece import (
     MODES, PAPER_MAX_STEP_MM, TestPieceSpec, crease_corner_x_mm, make_testpiece, piece_spec, program_name,
     program_text, tool_tip_mm, write_programs,
 )
+from controller.path import build_path, interpolation_error
+from machine_models import load_machine
 
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED_COMMAND = command_line(0.025, 4800.0, "all", "programs")
@@ -178,8 +180,6 @@ def test_paper_piece_keeps_the_cam_tolerance_with_longer_chords(piece, paper_pie
 @pytest.mark.parametrize("mode", ["bspline", "cspline"])
 def test_paper_piece_has_larger_interpolation_errors(piece, paper_piece, mode, tmp_path):
     """Er (path against the CAM polyline) of the spline programs grows with the chords."""
-    from controller.path import build_path, interpolation_error
-    from machine_models import load_machine
 
     machine = load_machine("kx10")
     er = []

@@ -13,6 +13,9 @@ from controller.validation.compare import group_starts, validate
 from controller.validation.shdr import LogError, find_runs, parse_shdr
 from machine_models import load_machine
 from tests.validation.synthetic import NIST, needs_nist, run_events, shdr_text, simulated_log
+from controller.validation import compare
+from controller.simulate import simulate
+from controller.validation.calibrate import load_case, predicted_groups
 
 PROGRAM = """%
 O0001(SMALL)
@@ -129,7 +132,6 @@ def test_nist_op2_measured_side_is_the_log_whatever_the_model():
 
 def test_the_models_own_split_is_given_when_its_metrics_have_one(monkeypatch, tmp_path, program):
     """Once the simulation reports cycle_time_by_category_s, by_category carries it as model_s."""
-    from controller.validation import compare
 
     real = compare.predict
     split = {"feed": 1.0, "rapid": 2.0, "tool_change": 3.0, "spindle": 4.0, "dwell": 5.0, "other": 6.0}
@@ -149,8 +151,6 @@ def test_the_models_own_split_is_given_when_its_metrics_have_one(monkeypatch, tm
 def test_validate_and_calibrate_build_the_path_in_the_machines_frame(tmp_path):
     """A G58 park is a move to the G58 work offset's frame, as in simulate: with G54 and G58 apart
     the park is long, and validate and calibrate time it as simulate does (machine coordinates)."""
-    from controller.simulate import simulate
-    from controller.validation.calibrate import load_case, predicted_groups
 
     path = tmp_path / "park.nc"
     path.write_text("%\nG21\nG0G90G54X10.Y10.Z5.\nG1Z0.F600.\nX40.\nG0Z5.\nG90G58X0.Y0.\nM30\n%\n")
